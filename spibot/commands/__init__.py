@@ -1,0 +1,1 @@
+"""spibot.commands package."""

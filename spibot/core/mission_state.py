@@ -1,0 +1,33 @@
+"""The mission state S_t that every planner reads (the estimator's output)."""
+
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class MissionState:
+    """What the robot believes right now.
+
+    heading_error_rad is signed (positive: target to the left); planners use |theta|.
+    distance_m is the distance from the robot's centre to the target's centre.
+    """
+
+    mission_started: bool
+    landed: bool
+    heading_error_rad: float
+    distance_m: float
+    over_target: bool
+    unstable: bool
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "MissionState":
+        return cls(
+            mission_started=bool(data["mission_started"]),
+            landed=bool(data["landed"]),
+            heading_error_rad=float(data["heading_error_rad"]),
+            distance_m=float(data["distance_m"]),
+            over_target=bool(data["over_target"]),
+            unstable=bool(data["unstable"]),
+        )

@@ -1,0 +1,116 @@
+"""Device protocols: the boundary between the robot/drone code and a world (sim or hardware).
+
+Nothing above this boundary knows which world it runs in. Each `read()` returns the newest
+reading since the previous call, or None when the device produced nothing new.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+# --- readings -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RangeReading:
+    """One HC-SR04 measurement. distance_m is None when no echo came back."""
+
+    t: float
+    sensor: str  # "front" | "rear"
+    distance_m: float | None
+
+
+@dataclass(frozen=True)
+class ForceReading:
+    """FSR402 in the tether load path, as raw ADC counts (ADS1115-style, 16-bit signed)."""
+
+    t: float
+    adc_counts: int
+
+
+@dataclass(frozen=True)
+class ImuReading:
+    """MPU6050-style sample in the IMU frame (= body frame): specific force and angular rate."""
+
+    t: float
+    accel_mps2: tuple[float, float, float]
+    gyro_radps: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class WinchReading:
+    """Winch state: line paid out and the load estimated from the servo current."""
+
+    t: float
+    paid_out_m: float
+    line_speed_mps: float
+    load_n: float
+
+
+@dataclass(frozen=True)
+class TargetObservation:
+    """The target's pose relative to the robot, as the drone's camera measured it.
+
+    t_capture is when the image was taken (the observation arrives later: latency).
+    x_m, y_m, yaw_rad: target centre and heading in the robot body frame.
+    """
+
+    t_capture: float
+    x_m: float
+    y_m: float
+    yaw_rad: float
+
+
+# --- robot side -----------------------------------------------------------------------------
+
+
+class ServoBus(Protocol):
+    """The 12 HX-35H bus servos (canonical joint order, radians from the joint zero)."""
+
+    def move(self, positions_rad: np.ndarray, move_time_s: float) -> None: ...
+
+    def read_positions(self) -> np.ndarray | None: ...
+
+
+class Rangefinder(Protocol):
+    def read(self) -> RangeReading | None: ...
+
+
+class ForceSensor(Protocol):
+    def read(self) -> ForceReading | None: ...
+
+
+class Imu(Protocol):
+    def read(self) -> ImuReading | None: ...
+
+
+class RadioPort(Protocol):
+    """A byte stream to the peer (SiK radio serial port or its simulation)."""
+
+    def write(self, data: bytes) -> None: ...
+
+    def read(self) -> bytes: ...
+
+
+# --- drone side -----------------------------------------------------------------------------
+
+
+class Winch(Protocol):
+    def set_line_speed(self, speed_mps: float) -> None:
+        """Positive pays out (lowers the robot), negative reels in; clipped to the servo."""
+
+    def read(self) -> WinchReading | None: ...
+
+
+class TargetDetector(Protocol):
+    def read(self) -> TargetObservation | None: ...
+
+
+class DroneFlight(Protocol):
+    def goto(self, x_m: float, y_m: float, altitude_m: float) -> None:
+        """Hold station at a world position (the autopilot does the flying)."""
+
+    def position(self) -> tuple[float, float, float]: ...

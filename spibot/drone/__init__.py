@@ -1,0 +1,1 @@
+"""spibot.drone package."""

@@ -1,0 +1,1 @@
+"""spibot.experiments package."""

@@ -1,0 +1,1 @@
+"""spibot.robot package."""
