@@ -46,5 +46,7 @@ def load_model(model: type[ModelT], path: str | Path | None) -> ModelT:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"config file {path} must hold a mapping of fields, not {type(data).__name__}")
+        raise ConfigError(
+            f"config file {path} must hold a mapping of fields, not {type(data).__name__}"
+        )
     return validate_model(model, data, str(path))

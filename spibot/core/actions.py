@@ -1,9 +1,9 @@
 """The robot's actions, as named by the paper (plus `idle` before the mission starts)."""
 
-from enum import Enum
+from enum import StrEnum
 
 
-class Action(str, Enum):
+class Action(StrEnum):
     IDLE = "idle"
     STABILIZING = "stabilizing"
     ALIGNING = "aligning"
