@@ -1,0 +1,71 @@
+"""Mission-level messages between drone and robot, independent of their wire encoding.
+
+The link layer (`spibot.link.codec`) turns these into MAVLink 2 frames and back; the robot
+runtime and the drone mission manager only ever see these dataclasses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+
+class RetryReason(StrEnum):
+    UNSTABLE = "unstable"
+    GRASP_FAILED = "grasp_failed"
+    TARGET_LOST = "target_lost"
+    TIMEOUT = "timeout"
+
+
+# --- drone -> robot -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StartMission:
+    """The robot has landed (drone saw the tether go slack): begin the ground phase."""
+
+    attempt: int
+
+
+@dataclass(frozen=True)
+class TargetPose:
+    """Target pose in the robot frame measured at t_capture (drone clock = sim clock)."""
+
+    t_capture: float
+    x_m: float
+    y_m: float
+    yaw_rad: float
+
+
+@dataclass(frozen=True)
+class AbortMission:
+    """Stop moving, fold legs (the drone is about to reel in or give up)."""
+
+    reason: str
+
+
+# --- robot -> drone -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RetryRequest:
+    """The robot asks to be lifted, repositioned and lowered again."""
+
+    reason: RetryReason
+
+
+@dataclass(frozen=True)
+class GraspConfirmed:
+    """The legs are closed on the target: reel in."""
+
+
+@dataclass(frozen=True)
+class RobotStatus:
+    """Periodic robot status (a few Hz): current action and what the robot believes."""
+
+    action: str
+    load_state: str
+    tilt_rad: float
+
+
+AppMessage = StartMission | TargetPose | AbortMission | RetryRequest | GraspConfirmed | RobotStatus
