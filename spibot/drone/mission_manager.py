@@ -1,0 +1,553 @@
+"""Drone-side mission manager: lower the robot, start it, follow it, lift it, verify the catch.
+
+A fixed-rate state machine: the caller passes the time `t` to `step(t)` at 20-50 Hz; there are
+no threads, sleeps or wall clock. It only talks to the device protocols of `spibot.devices`
+(Winch, DroneFlight, TargetDetector) and to the robot through mission-level messages over a
+`RobotLink`, so the same code runs against the simulation and on a companion computer.
+
+States (see docs/params/drone.md for the diagram and the reasons):
+GOTO_DROP -> CALIB_LOWER -> CALIBRATE -> LOWER -> PAY_SLACK -> GROUND
+GROUND --GraspConfirmed--> LIFT --verified--> STOW -> SUCCEEDED
+GROUND --RetryRequest / link loss / ground timeout--> RETRACT [-> LINK_WAIT] -> REPOSITION -> LOWER
+LIFT --load says robot alone--> RETRACT ...;  STOW --target dropped--> RETRACT ...
+any --attempts or time used up / fault--> ABORT_STOW -> FAILED
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import statistics
+from collections.abc import Callable
+from enum import StrEnum
+from typing import Protocol
+
+from spibot.devices import DroneFlight, TargetDetector, Winch, WinchReading
+from spibot.drone.params import DroneMissionParams, G
+from spibot.drone.tether_load import Dwell, LoadLevels, LoadState, TetherLoadFilter
+from spibot.link.app_messages import (
+    AbortMission,
+    AppMessage,
+    GraspConfirmed,
+    RetryRequest,
+    RobotStatus,
+    StartMission,
+    TargetPose,
+)
+
+log = logging.getLogger(__name__)
+
+TargetWorldEstimate = Callable[[float], tuple[float, float] | None]
+"""t -> the target's (x, y) in the world frame as the drone's perception believes, or None."""
+
+
+class RobotLink(Protocol):
+    """Mission-level messages to and from the robot (the MAVLink endpoint implements this)."""
+
+    def send(self, msg: AppMessage, t: float) -> None: ...
+
+    def poll(self, t: float) -> list[AppMessage]: ...
+
+
+class Phase(StrEnum):
+    GOTO_DROP = "goto_drop"
+    CALIB_LOWER = "calib_lower"
+    CALIBRATE = "calibrate"
+    LOWER = "lower"
+    PAY_SLACK = "pay_slack"
+    GROUND = "ground"
+    LIFT = "lift"
+    STOW = "stow"
+    RETRACT = "retract"
+    LINK_WAIT = "link_wait"
+    REPOSITION = "reposition"
+    ABORT_STOW = "abort_stow"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+
+
+TERMINAL = (Phase.SUCCEEDED, Phase.FAILED)
+
+
+class Outcome(StrEnum):
+    SUCCESS = "success"
+    GAVE_UP_ATTEMPTS = "gave_up_attempts"
+    GAVE_UP_TIME = "gave_up_time"
+    LINK_LOST = "link_lost"
+    CALIBRATION_FAILED = "calibration_failed"
+    NO_TOUCHDOWN = "no_touchdown"
+    TETHER_FAULT = "tether_fault"
+    FLIGHT_TIMEOUT = "flight_timeout"
+    WINCH_FAULT = "winch_fault"
+
+
+class MissionManager:
+    """The drone's retrieval mission. Call `step(t)` at a fixed rate until `done`."""
+
+    def __init__(
+        self,
+        winch: Winch,
+        flight: DroneFlight,
+        detector: TargetDetector,
+        link: RobotLink,
+        drop_xy: tuple[float, float],
+        params: DroneMissionParams | None = None,
+        target_world_xy: TargetWorldEstimate | None = None,
+        target_xy_hint: tuple[float, float] | None = None,
+    ) -> None:
+        self.p = params or DroneMissionParams()
+        self.winch = winch
+        self.flight = flight
+        self.detector = detector
+        self.link = link
+        self._target_world_xy = target_world_xy
+        self._target_xy: tuple[float, float] | None = target_xy_hint
+        self._drop_xy = (float(drop_xy[0]), float(drop_xy[1]))
+
+        self.phase: Phase | None = None
+        self.outcome: Outcome | None = None
+        self.claimed_success = False
+        self.attempt = 0
+        self.retries = 0
+        self.retry_reasons: list[str] = []
+
+        self._filter = TetherLoadFilter(self.p.load_filter_tau_s, self.p.load_median_window)
+        self._levels: LoadLevels | None = None
+        self._reading: WinchReading | None = None
+        self._last_winch_t: float | None = None
+        self._stow_m: float | None = None
+        self._touchdown_m: float | None = None
+        self._slack_start_m: float | None = None
+        self._samples: list[float] = []
+        self._lift_clear_t = 0.0
+        self._goal_reached_t: float | None = None
+        self._regaining_slack = False
+        self._slack_goal_m: float | None = None
+        self._overload = Dwell(self.p.touchdown_dwell_s)
+        self._verified_load_n: float | None = None
+
+        self._t0: float | None = None
+        self._entered_t = 0.0
+        self._last_rx_t = -math.inf
+        self._link_lost_t: float | None = None
+        self._inbox: list[AppMessage] = []
+        self._outbox: list[tuple[float, AppMessage]] = []
+        self._dwell_a = Dwell(0.0)
+        self._dwell_b = Dwell(0.0)
+
+        self.max_speed_cmd_mps = 0.0
+        self.poses_sent = 0
+        self.transitions: list[dict] = []
+        self.times: dict[str, list[float]] = {
+            "descent_start": [],
+            "touchdown": [],
+            "start_sent": [],
+            "grasp_confirmed": [],
+            "lifted": [],
+            "verified": [],
+        }
+        self.drop_points: list[tuple[float, float]] = [self._drop_xy]
+
+    # --- public ---------------------------------------------------------------------------
+
+    @property
+    def done(self) -> bool:
+        return self.phase in TERMINAL
+
+    @property
+    def filtered_load_n(self) -> float | None:
+        return self._filter.value
+
+    @property
+    def load_state(self) -> LoadState | None:
+        if self._levels is None or self._filter.value is None:
+            return None
+        return self._levels.classify(self._filter.value)
+
+    def step(self, t: float) -> Phase:
+        """Advance the mission to time t (s): read devices, handle messages, act."""
+        if self._t0 is None:
+            self._t0 = t
+            self._last_rx_t = t
+            self.flight.goto(*self._drop_xy, self.p.hover_altitude_m)
+            self._enter(t, Phase.GOTO_DROP, "mission start")
+        if self.done:
+            self._command(0.0)
+            self._flush_outbox(t)  # finish the AbortMission repeats
+            return self.phase  # type: ignore[return-value]
+        self._read_devices(t)
+        self._flush_outbox(t)
+        last_t = self._t0 if self._last_winch_t is None else self._last_winch_t
+        if self._reading is None or t - last_t > self.p.winch_timeout_s:
+            if t - self._t0 > self.p.winch_timeout_s:
+                self._command(0.0)
+                self._schedule(AbortMission(reason="winch_fault"), t)
+                self._flush_outbox(t)
+                self._finish(t, Outcome.WINCH_FAULT, "no winch reading")
+            return self.phase  # type: ignore[return-value]
+        load = self._filter.value
+        # Near the stowed stop the reading includes the stop's reaction: not an overload.
+        off_stop = self._stow_m is not None and self._paid > self._stow_m + self.p.stow_zone_m
+        overload = off_stop and load is not None and load > self.p.design_load_n
+        if self._overload.update(t, overload):
+            # A snagged robot or wire: pulling harder could break something. Stop, leave it
+            # to the operator.
+            self._schedule(AbortMission(reason="tether_overload"), t)
+            self._flush_outbox(t)
+            self._finish(t, Outcome.TETHER_FAULT, f"tether overload {load:.1f} N")
+            return self.phase  # type: ignore[return-value]
+        handler = getattr(self, f"_on_{self.phase.value}")
+        handler(t)
+        self._inbox.clear()
+        return self.phase  # type: ignore[return-value]
+
+    def summary(self) -> dict:
+        """What the manager believes, as plain JSON-serialisable data (for the report)."""
+        times = {key: list(values) for key, values in self.times.items()}
+        first = times["descent_start"][0] if times["descent_start"] else None
+        hanging = self._levels.hanging_n if self._levels else None
+        return {
+            "state": self.phase.value if self.phase else None,
+            "outcome": self.outcome.value if self.outcome else None,
+            "claimed_success": self.claimed_success,
+            "attempts": self.attempt,
+            "retries": self.retries,
+            "retry_reasons": list(self.retry_reasons),
+            "hanging_load_n": hanging,
+            "robot_mass_est_kg": hanging / G if hanging is not None else None,
+            "verified_load_n": self._verified_load_n,
+            "first_descent_start_t": first,
+            "times": times,
+            "drop_points": [list(p) for p in self.drop_points],
+            "target_poses_sent": self.poses_sent,
+            "max_line_speed_cmd_mps": self.max_speed_cmd_mps,
+            "line_speed_limit_mps": self.p.line_speed_limit_mps,
+            "transitions": list(self.transitions),
+        }
+
+    # --- plumbing -------------------------------------------------------------------------
+
+    def _enter(self, t: float, phase: Phase, reason: str) -> None:
+        old = self.phase.value if self.phase else None
+        self.transitions.append({"t": t, "from": old, "to": phase.value, "reason": reason})
+        log.info("t=%.2f %s -> %s (%s)", t, old, phase.value, reason)
+        self.phase = phase
+        self._entered_t = t
+        self._dwell_a.reset()
+        self._dwell_b.reset()
+
+    def _finish(self, t: float, outcome: Outcome, reason: str) -> None:
+        self.outcome = outcome
+        self._command(0.0)
+        self._enter(t, Phase.SUCCEEDED if outcome is Outcome.SUCCESS else Phase.FAILED, reason)
+
+    def _give_up(self, t: float, outcome: Outcome, reason: str) -> None:
+        """Reel the robot in to the stowed position, then end with `outcome`."""
+        self.outcome = outcome
+        self._enter(t, Phase.ABORT_STOW, reason)
+
+    def _read_devices(self, t: float) -> None:
+        reading = self.winch.read()
+        if reading is not None:
+            self._reading = reading
+            self._last_winch_t = t
+            self._filter.update(reading.t, reading.load_n)
+            if self._stow_m is None:
+                self._stow_m = reading.paid_out_m
+        for msg in self.link.poll(t):
+            self._last_rx_t = t
+            if isinstance(msg, RetryRequest | GraspConfirmed):
+                self._inbox.append(msg)
+            elif not isinstance(msg, RobotStatus):
+                log.warning("t=%.2f unexpected message from robot: %r", t, msg)
+        obs = self.detector.read()
+        if self._target_world_xy is not None:
+            estimate = self._target_world_xy(t)
+            if estimate is not None:
+                self._target_xy = (float(estimate[0]), float(estimate[1]))
+        if obs is not None and self.phase is Phase.GROUND:
+            self.link.send(
+                TargetPose(t_capture=obs.t_capture, x_m=obs.x_m, y_m=obs.y_m, yaw_rad=obs.yaw_rad),
+                t,
+            )
+            self.poses_sent += 1
+
+    def _schedule(self, msg: AppMessage, t: float) -> None:
+        # A new command supersedes repeats of the previous one (no stale Abort after a Start).
+        self._outbox = [
+            (t + i * self.p.repeat_interval_s, msg) for i in range(self.p.message_repeats)
+        ]
+
+    def _flush_outbox(self, t: float) -> None:
+        due = [item for item in self._outbox if item[0] <= t]
+        self._outbox = [item for item in self._outbox if item[0] > t]
+        for _, msg in due:
+            self.link.send(msg, t)
+
+    def _command(self, speed_mps: float) -> None:
+        limit = self.p.line_speed_limit_mps
+        speed = max(-limit, min(limit, speed_mps))
+        paid = self._reading.paid_out_m if self._reading else 0.0
+        if speed > 0.0 and paid >= self.p.tether_length_m:
+            speed = 0.0  # never unspool the whole drum
+        if speed < 0.0 and self._stow_m is not None and paid <= self._stow_m:
+            speed = 0.0  # never reel the robot into the stop
+        self.max_speed_cmd_mps = max(self.max_speed_cmd_mps, abs(speed))
+        self.winch.set_line_speed(speed)
+
+    def _go_to_length(self, goal_m: float, speed_mps: float) -> bool:
+        """Drive the line towards goal_m; True (and stopped) once within tolerance."""
+        assert self._reading is not None
+        error = goal_m - self._reading.paid_out_m
+        if abs(error) <= self.p.length_tolerance_m:
+            self._command(0.0)
+            return True
+        magnitude = min(
+            speed_mps, max(self.p.length_min_speed_mps, self.p.length_gain_per_s * abs(error))
+        )
+        self._command(math.copysign(magnitude, error))
+        return False
+
+    @property
+    def _paid(self) -> float:
+        assert self._reading is not None
+        return self._reading.paid_out_m
+
+    def _elapsed(self, t: float) -> float:
+        assert self._t0 is not None
+        return t - self._t0
+
+    def _arrived(self) -> bool:
+        x, y, _ = self.flight.position()
+        return math.hypot(x - self._drop_xy[0], y - self._drop_xy[1]) <= self.p.arrive_tolerance_m
+
+    def _hover_settled(self, t: float) -> bool:
+        self._dwell_a.duration_s = self.p.pendulum_settle_s
+        return self._dwell_a.update(t, self._arrived())
+
+    # --- phases ---------------------------------------------------------------------------
+
+    def _on_goto_drop(self, t: float) -> None:
+        self._command(0.0)
+        if self._hover_settled(t):
+            self._enter(t, Phase.CALIB_LOWER, "over the drop point")
+        elif t - self._entered_t > self.p.flight_timeout_s:
+            self._give_up(t, Outcome.FLIGHT_TIMEOUT, "drop point not reached")
+
+    def _on_calib_lower(self, t: float) -> None:
+        assert self._stow_m is not None
+        if self._go_to_length(self._stow_m + self.p.calib_payout_m, self.p.descent_speed_mps):
+            self._samples = []
+            self._enter(t, Phase.CALIBRATE, "robot hangs free")
+
+    def _on_calibrate(self, t: float) -> None:
+        # Weigh the robot while reeling in at lift speed: the same motion as the verification,
+        # so friction and speed bias in the current-derived load cancel out.
+        self._command(-self.p.lift_speed_mps)
+        since = t - self._entered_t
+        if since >= self.p.calib_settle_s and self._filter.value is not None:
+            self._samples.append(self._filter.value)
+        if since < self.p.calib_settle_s + self.p.calib_window_s:
+            return
+        self._command(0.0)
+        hanging = statistics.median(self._samples) if self._samples else 0.0
+        mass = hanging / G
+        if not self.p.robot_mass_min_kg <= mass <= self.p.robot_mass_max_kg:
+            self._give_up(t, Outcome.CALIBRATION_FAILED, f"hanging load {hanging:.1f} N")
+            return
+        self._levels = LoadLevels.from_hanging(
+            hanging, self.p.slack_fraction, self.p.target_weight_n, self.p.target_margin_fraction
+        )
+        self._begin_attempt(t, f"hanging load {hanging:.1f} N ({mass:.2f} kg)")
+
+    def _begin_attempt(self, t: float, reason: str) -> None:
+        self.attempt += 1
+        self.times["descent_start"].append(t)
+        self._slack_start_m = None
+        self._enter(t, Phase.LOWER, f"attempt {self.attempt}: {reason}")
+
+    def _slack_lag_s(self) -> float:
+        """The filtered load crosses the slack level tau * ln(1 / fraction) after the real
+        drop to ~0: ground contact began that much earlier."""
+        return self.p.load_filter_tau_s * math.log(1.0 / self.p.slack_fraction)
+
+    def _on_lower(self, t: float) -> None:
+        if self._paid >= self.p.tether_length_m - self.p.length_tolerance_m:
+            self._give_up(t, Outcome.NO_TOUCHDOWN, "tether run out without touchdown")
+            return
+        self._command(self.p.descent_speed_mps)
+        slack = self.load_state is LoadState.SLACK
+        if not slack:
+            self._slack_start_m = None
+        elif self._slack_start_m is None:
+            self._slack_start_m = self._paid - self.p.descent_speed_mps * self._slack_lag_s()
+        self._dwell_a.duration_s = self.p.touchdown_dwell_s
+        if self._dwell_a.update(t, slack):
+            self._touchdown_m = self._slack_start_m
+            self.times["touchdown"].append(t)
+            self._enter(t, Phase.PAY_SLACK, f"touchdown at {self._touchdown_m:.2f} m of line")
+
+    def _on_pay_slack(self, t: float) -> None:
+        assert self._touchdown_m is not None
+        goal = min(self._touchdown_m + self.p.slack_payout_m, self.p.tether_length_m)
+        if self._go_to_length(goal, self.p.descent_speed_mps):
+            self._schedule(StartMission(attempt=self.attempt), t)
+            self._flush_outbox(t)
+            self.times["start_sent"].append(t)
+            self._last_rx_t = t  # the robot gets a full link timeout to answer
+            self._regaining_slack = False
+            self._slack_goal_m = None
+            self._enter(t, Phase.GROUND, f"slack paid, StartMission({self.attempt})")
+
+    def _on_ground(self, t: float) -> None:
+        for msg in self._inbox:
+            if isinstance(msg, GraspConfirmed):
+                self.times["grasp_confirmed"].append(t)
+                self._samples = []
+                self._enter(t, Phase.LIFT, "GraspConfirmed")
+                self._on_lift(t)
+                return
+            if isinstance(msg, RetryRequest):
+                self._retract(t, f"retry_request:{msg.reason.value}")
+                return
+        if t - self._last_rx_t > self.p.link_timeout_s:
+            self._link_lost_t = t
+            self._retract(t, "link_lost")
+            return
+        if self._elapsed(t) > self.p.mission_time_limit_s:
+            self._schedule(AbortMission(reason="mission_time"), t)
+            self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up on the ground")
+            return
+        if t - self._entered_t > self.p.ground_timeout_s:
+            self._retract(t, "ground_timeout")
+            return
+        # Keep the wire slack: a taut wire (deck falling away, robot walking off) drags the
+        # robot. Pay out until slack again, then restore the full slack margin.
+        slack = self.load_state is LoadState.SLACK
+        self._dwell_a.duration_s = self.p.touchdown_dwell_s
+        taut = self._dwell_a.update(t, not slack)
+        if self._regaining_slack:
+            self._command(self.p.descent_speed_mps)
+            if slack:
+                self._regaining_slack = False
+                contact_m = self._paid - self.p.descent_speed_mps * self._slack_lag_s()
+                self._slack_goal_m = min(contact_m + self.p.slack_payout_m, self.p.tether_length_m)
+        elif taut:
+            self._regaining_slack = True
+            self._command(self.p.descent_speed_mps)
+        elif self._slack_goal_m is not None:
+            self._go_to_length(self._slack_goal_m, self.p.descent_speed_mps)
+        else:
+            self._command(0.0)
+
+    def _retract(self, t: float, reason: str) -> None:
+        self.retries += 1
+        self.retry_reasons.append(reason)
+        self._goal_reached_t = None
+        self._schedule(AbortMission(reason=reason), t)
+        self._flush_outbox(t)
+        self._enter(t, Phase.RETRACT, reason)
+
+    def _on_lift(self, t: float) -> None:
+        assert self._touchdown_m is not None and self._levels is not None
+        self._command(-self.p.lift_speed_mps)
+        clear_m = max(self._stow_m or 0.0, self._touchdown_m - self.p.verify_height_m)
+        if self._paid > clear_m + self.p.length_tolerance_m:
+            return
+        if not self._samples:
+            self.times["lifted"].append(t)
+            self._lift_clear_t = t
+        if self._filter.value is not None:
+            self._samples.append(self._filter.value)
+        if t - self._lift_clear_t < self.p.verify_window_s:
+            return
+        load = statistics.median(self._samples)
+        if load > self._levels.target_above_n:
+            self.claimed_success = True
+            self._verified_load_n = load
+            self.times["verified"].append(t)
+            self._enter(t, Phase.STOW, f"retrieval verified: {load:.1f} N")
+        else:
+            self._retract(t, f"grasp_not_verified:{load:.1f}N")
+
+    def _on_stow(self, t: float) -> None:
+        assert self._stow_m is not None
+        self._dwell_a.duration_s = self.p.drop_dwell_s
+        if self._dwell_a.update(t, self.load_state is not LoadState.WITH_TARGET):
+            self.claimed_success = False
+            self._retract(t, "target_dropped")
+            return
+        if self._go_to_length(self._stow_m, self.p.lift_speed_mps):
+            self._finish(t, Outcome.SUCCESS, "robot and target stowed")
+
+    def _on_retract(self, t: float) -> None:
+        assert self._touchdown_m is not None and self._stow_m is not None
+        goal = max(self._stow_m, self._touchdown_m - self.p.retract_clearance_m)
+        if not self._go_to_length(goal, self.p.lift_speed_mps):
+            return
+        if self._goal_reached_t is None:
+            self._goal_reached_t = t
+        state = self.load_state
+        self._dwell_a.duration_s = self.p.touchdown_dwell_s
+        self._dwell_b.duration_s = self.p.touchdown_dwell_s
+        if self._dwell_b.update(t, state is LoadState.WITH_TARGET) and not self.claimed_success:
+            # The robot holds the target although no grasp was confirmed (message lost).
+            self._samples = []
+            self.times["grasp_confirmed"].append(t)
+            self._enter(t, Phase.LIFT, "load says the target is on board")
+            return
+        if self._dwell_a.update(t, state is LoadState.HANGING):
+            if self._link_lost_t is not None and self._last_rx_t <= self._link_lost_t:
+                self._enter(t, Phase.LINK_WAIT, "robot clear; waiting for the link")
+            else:
+                self._next_attempt_or_give_up(t)
+        elif t - self._goal_reached_t > self.p.retract_check_s:
+            self._give_up(t, Outcome.TETHER_FAULT, f"no hanging load after retract ({state})")
+
+    def _on_link_wait(self, t: float) -> None:
+        self._command(0.0)
+        assert self._link_lost_t is not None
+        if self._last_rx_t > self._link_lost_t:
+            self._link_lost_t = None
+            self._next_attempt_or_give_up(t)
+        elif t - self._entered_t > self.p.link_recover_timeout_s:
+            self._give_up(t, Outcome.LINK_LOST, "link not back")
+        elif self._elapsed(t) > self.p.mission_time_limit_s:
+            self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up waiting for link")
+
+    def _next_attempt_or_give_up(self, t: float) -> None:
+        if self.attempt >= self.p.max_attempts:
+            self._give_up(t, Outcome.GAVE_UP_ATTEMPTS, f"{self.attempt} attempts used")
+        elif self._elapsed(t) > self.p.mission_time_limit_s:
+            self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up")
+        else:
+            self._drop_xy = self._new_drop_point()
+            self.drop_points.append(self._drop_xy)
+            self.flight.goto(*self._drop_xy, self.p.hover_altitude_m)
+            x, y = self._drop_xy
+            self._enter(t, Phase.REPOSITION, f"new drop point ({x:.2f}, {y:.2f})")
+
+    def _new_drop_point(self) -> tuple[float, float]:
+        """~1 m from the target on a bearing turned by the step from the previous drop point."""
+        if self._target_xy is None:
+            return self._drop_xy  # nothing better known: land at the same place again
+        tx, ty = self._target_xy
+        bearing = math.atan2(self._drop_xy[1] - ty, self._drop_xy[0] - tx)
+        bearing += math.radians(self.p.reposition_bearing_step_deg)
+        d = self.p.reposition_distance_m
+        return (tx + d * math.cos(bearing), ty + d * math.sin(bearing))
+
+    def _on_reposition(self, t: float) -> None:
+        self._command(0.0)
+        if self._hover_settled(t):
+            self._begin_attempt(t, "over the new drop point")
+        elif t - self._entered_t > self.p.flight_timeout_s:
+            self._give_up(t, Outcome.FLIGHT_TIMEOUT, "new drop point not reached")
+        elif self._elapsed(t) > self.p.mission_time_limit_s:
+            self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up repositioning")
+
+    def _on_abort_stow(self, t: float) -> None:
+        assert self._stow_m is not None
+        if self._go_to_length(self._stow_m, self.p.lift_speed_mps):
+            assert self.outcome is not None
+            self._finish(t, self.outcome, "stowed after giving up")

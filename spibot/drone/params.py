@@ -1,0 +1,242 @@
+"""Parameters of the drone-side mission manager (winch sizing, thresholds, timeouts).
+
+Defaults trace to ../shared/reference/*.md (HW = hardware.md, LINK = link.md) or the paper;
+"(est.)" marks an engineering choice, explained in docs/params/drone.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+G = 9.81  # m/s^2
+
+
+class DroneMissionParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    # --- geometry of the mission ----------------------------------------------------------
+    hover_altitude_m: float = Field(
+        2.5, gt=0.5, description="Hover height above the surface (paper: ~2.5 m)."
+    )
+    arrive_tolerance_m: float = Field(
+        0.2, gt=0.0, description="Horizontal distance that counts as 'over the point' (est.)."
+    )
+    pendulum_settle_s: float = Field(
+        3.0,
+        ge=0.0,
+        description="Hold after arriving so the hanging robot stops swinging; > one period "
+        "2*pi*sqrt(L/g) ~2.3 s at L = 1.3 m (est.).",
+    )
+    flight_timeout_s: float = Field(
+        30.0, gt=0.0, description="Give up if the autopilot has not reached a point by then (est.)."
+    )
+    reposition_distance_m: float = Field(
+        1.0, gt=0.0, description="New drop point's distance from the target (paper: ~1 m)."
+    )
+    reposition_bearing_step_deg: float = Field(
+        120.0,
+        description="Bearing change (around the target) between drop points: 3 attempts on 3 "
+        "different sides (est.).",
+    )
+
+    # --- winch (Robotis MX-64AR on a drum) --------------------------------------------------
+    servo_no_load_rpm: float = Field(58.0, gt=0.0, description="MX-64AR at 11.1 V (HW).")
+    servo_stall_torque_nm: float = Field(5.5, gt=0.0, description="MX-64AR at 11.1 V (HW).")
+    continuous_torque_fraction: float = Field(
+        0.2,
+        gt=0.0,
+        le=1.0,
+        description="Robotis e-Manual: stable motion for loads <= 1/5 of stall torque.",
+    )
+    drum_radius_m: float = Field(
+        0.020,
+        gt=0.0,
+        description="Largest drum whose design load stays <= 1/5 of stall (see docs) (est.).",
+    )
+    robot_mass_design_kg: float = Field(
+        2.5, gt=0.0, description="Upper end of the plausible robot mass 1.8-2.5 kg (HW est.)."
+    )
+    target_mass_kg: float = Field(1.0, gt=0.0, description="Pelican case ~1 kg (paper).")
+    dynamic_load_factor: float = Field(
+        1.5,
+        ge=1.0,
+        description="Margin on the static load for lift-off jerk and swinging (est.).",
+    )
+    descent_speed_mps: float = Field(
+        0.09, gt=0.0, description="Pay-out speed; must be <= line_speed_limit_mps (est.)."
+    )
+    lift_speed_mps: float = Field(
+        0.09, gt=0.0, description="Reel-in speed; must be <= line_speed_limit_mps (est.)."
+    )
+    length_gain_per_s: float = Field(
+        1.0,
+        gt=0.0,
+        description="P-gain from length error to line speed when going to a length: slows "
+        "within ~0.1 m of the goal (est.).",
+    )
+    length_min_speed_mps: float = Field(
+        0.02,
+        gt=0.0,
+        description="Floor on the approach speed so a length goal is reached, not crept up on "
+        "(est.).",
+    )
+    length_tolerance_m: float = Field(
+        0.01, gt=0.0, description="A length goal counts as reached within this (est.)."
+    )
+    tether_length_m: float = Field(
+        3.5,
+        gt=0.0,
+        description="Never pay out more; 2.5 m altitude + slack + reserve (est.).",
+    )
+    stow_zone_m: float = Field(
+        0.05,
+        gt=0.0,
+        description="Within this much line of the stowed stop the load reading includes the "
+        "stop's reaction; no overload check there (est.).",
+    )
+    winch_timeout_s: float = Field(
+        1.0, gt=0.0, description="No winch reading for this long = winch fault (est.)."
+    )
+
+    # --- tether load estimate and classification -------------------------------------------
+    load_median_window: int = Field(
+        5, ge=1, description="Median prefilter length: rejects current/contact spikes (est.)."
+    )
+    load_filter_tau_s: float = Field(
+        0.3,
+        gt=0.0,
+        description="Low-pass time constant on the current-derived load: cuts noise ~5x at "
+        "20-50 Hz while touchdown still registers within ~0.5 s (est.).",
+    )
+    robot_mass_min_kg: float = Field(
+        1.2, gt=0.0, description="Calibration sanity bound, below 1.8 kg (HW est.) with margin."
+    )
+    robot_mass_max_kg: float = Field(
+        3.0, gt=0.0, description="Calibration sanity bound, above 2.5 kg (HW est.) with margin."
+    )
+    calib_payout_m: float = Field(
+        0.3,
+        gt=0.0,
+        description="Lower this far off the stowed stop so the robot hangs free (est.).",
+    )
+    calib_settle_s: float = Field(
+        0.7, ge=0.0, description="Skip the reversal jerk before averaging (est.)."
+    )
+    calib_window_s: float = Field(
+        1.5, gt=0.0, description="Hanging-load averaging window while reeling in (est.)."
+    )
+    slack_fraction: float = Field(
+        0.25,
+        gt=0.0,
+        lt=1.0,
+        description="Load below this fraction of the hanging load = tether slack (est.).",
+    )
+    touchdown_dwell_s: float = Field(
+        0.5, ge=0.0, description="Slack must last this long to count as touchdown (est.)."
+    )
+    slack_payout_m: float = Field(
+        0.4,
+        ge=0.0,
+        description="Extra line after touchdown: the robot can walk ~1.4 m from below the "
+        "drone before the wire tightens (est.).",
+    )
+    target_margin_fraction: float = Field(
+        0.5,
+        gt=0.0,
+        lt=1.0,
+        description="Verified if load > hanging + this fraction of the target weight (est.).",
+    )
+    verify_height_m: float = Field(
+        0.5,
+        gt=0.0,
+        description="Lift the robot this far above its touchdown length before judging the "
+        "load (target ~0.1 m tall hangs below) (est.).",
+    )
+    verify_window_s: float = Field(
+        1.5, gt=0.0, description="Load judged on the median of this window (est.)."
+    )
+    drop_dwell_s: float = Field(
+        1.0,
+        gt=0.0,
+        description="Load back at robot-alone this long while stowing = target dropped (est.).",
+    )
+    retract_clearance_m: float = Field(
+        1.0, gt=0.0, description="Reel the robot this far above the surface to retry (est.)."
+    )
+    retract_check_s: float = Field(
+        3.0,
+        gt=0.0,
+        description="After retracting, the load must read 'hanging' within this time, or the "
+        "wire/robot is faulty (est.).",
+    )
+
+    # --- mission limits and link -----------------------------------------------------------
+    max_attempts: int = Field(3, ge=1, description="Landings before giving up (est.).")
+    mission_time_limit_s: float = Field(
+        180.0, gt=0.0, description="No new attempt or ground phase after this (est.)."
+    )
+    ground_timeout_s: float = Field(
+        60.0,
+        gt=0.0,
+        description="Ground phase without grasp or retry = retry; paper averages ~13 s (est.).",
+    )
+    link_timeout_s: float = Field(
+        5.0, gt=0.0, description="ArduPilot GCS failsafe default 5 s (LINK)."
+    )
+    link_recover_timeout_s: float = Field(
+        20.0, gt=0.0, description="Wait this long, robot hanging, for the link to return (est.)."
+    )
+    message_repeats: int = Field(
+        3,
+        ge=1,
+        description="StartMission/AbortMission sent this many times: SiK loses 0-2 %, bursts "
+        "up to 63 % (LINK); the robot treats repeats idempotently.",
+    )
+    repeat_interval_s: float = Field(
+        0.5, gt=0.0, description="Spacing of the repeats, > the SiK mean latency 132 ms (LINK)."
+    )
+
+    # --- derived figures -------------------------------------------------------------------
+    @property
+    def no_load_line_speed_mps(self) -> float:
+        """v0 = omega0 * r."""
+        return self.servo_no_load_rpm * 2.0 * math.pi / 60.0 * self.drum_radius_m
+
+    @property
+    def stall_tension_n(self) -> float:
+        """T_stall = tau_stall / r."""
+        return self.servo_stall_torque_nm / self.drum_radius_m
+
+    @property
+    def design_load_n(self) -> float:
+        """(robot + target) * g * dynamic factor."""
+        return (self.robot_mass_design_kg + self.target_mass_kg) * G * self.dynamic_load_factor
+
+    @property
+    def line_speed_limit_mps(self) -> float:
+        """Speed the servo can hold at the design load (linear torque-speed line)."""
+        return self.no_load_line_speed_mps * (1.0 - self.design_load_n / self.stall_tension_n)
+
+    @property
+    def target_weight_n(self) -> float:
+        return self.target_mass_kg * G
+
+    @model_validator(mode="after")
+    def _check_consistency(self) -> DroneMissionParams:
+        if self.design_load_n > self.continuous_torque_fraction * self.stall_tension_n:
+            raise ValueError(
+                f"design load {self.design_load_n:.1f} N exceeds "
+                f"{self.continuous_torque_fraction:.2f} x stall tension "
+                f"{self.stall_tension_n:.1f} N: use a smaller drum_radius_m"
+            )
+        limit = self.line_speed_limit_mps
+        for name in ("descent_speed_mps", "lift_speed_mps"):
+            if getattr(self, name) > limit:
+                raise ValueError(f"{name} exceeds the winch's loaded line speed {limit:.3f} m/s")
+        if self.robot_mass_min_kg >= self.robot_mass_max_kg:
+            raise ValueError("robot_mass_min_kg must be below robot_mass_max_kg")
+        if self.calib_payout_m < (self.calib_settle_s + self.calib_window_s) * self.lift_speed_mps:
+            raise ValueError("calib_payout_m too short for the settle + window reel-in")
+        return self

@@ -1,0 +1,103 @@
+"""The simulated MX-64AR winch: line paid out = the tether tendon's length limit.
+
+Implements `spibot.devices.Winch`. The motor's torque-speed line limits the line speed under
+load (no-load 58 rpm at 11.1 V, stall 5.5 N.m; drum radius shared with the drone params), and
+the load it reports comes from the motor current: a low-passed tether tension with current-sense
+noise and a gear-friction bias that follows the direction of motion.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from spibot.devices import WinchReading
+
+
+class SimWinchParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    drum_radius_m: float = Field(
+        0.020, gt=0, description="Same as DroneMissionParams: 275 N stall tension, 0.121 m/s."
+    )
+    no_load_rpm: float = Field(58.0, gt=0, description="MX-64AR at 11.1 V (HW).")
+    stall_torque_nm: float = Field(5.5, gt=0, description="MX-64AR at 11.1 V (HW).")
+    stowed_length_m: float = Field(
+        0.15, gt=0, description="Wire from the winch site to the top plate when stowed (est.)."
+    )
+    max_paid_out_m: float = Field(6.0, gt=0, description="Line on the drum (est.).")
+    load_tau_s: float = Field(
+        0.1, gt=0, description="Current-loop + drum compliance low-pass of the load (est.)."
+    )
+    load_noise_n: float = Field(0.8, ge=0, description="Current-sense noise, 1 sigma (est.).")
+    friction_bias_n: float = Field(
+        0.6, ge=0, description="Gear friction seen in the current, sign of motion (est.)."
+    )
+    rate_hz: float = Field(50.0, gt=0, description="Present Current/Position polling rate.")
+
+
+class SimWinch:
+    """Call `update(dt)` after every physics step; the drone side calls set_line_speed/read."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        rng: np.random.Generator,
+        params: SimWinchParams | None = None,
+    ) -> None:
+        self.p = params or SimWinchParams()
+        self.model = model
+        self.data = data
+        self.rng = rng
+        self._tendon = model.tendon("tether").id
+        self._force_adr = model.sensor_adr[model.sensor("tether_force").id]
+        self.paid_out_m = 0.0
+        self.commanded_mps = 0.0
+        self.line_speed_mps = 0.0
+        self._load = 0.0
+        self._t_next = 0.0
+        self._pending: WinchReading | None = None
+        self.no_load_speed_mps = self.p.no_load_rpm * 2 * math.pi / 60 * self.p.drum_radius_m
+        self.stall_tension_n = self.p.stall_torque_nm / self.p.drum_radius_m
+        self._apply_length()
+
+    def set_line_speed(self, speed_mps: float) -> None:
+        self.commanded_mps = float(speed_mps)
+
+    def read(self) -> WinchReading | None:
+        reading, self._pending = self._pending, None
+        return reading
+
+    @property
+    def tension_n(self) -> float:
+        return float(self.data.sensordata[self._force_adr])
+
+    def set_paid_out(self, paid_out_m: float) -> None:
+        self.paid_out_m = float(np.clip(paid_out_m, 0.0, self.p.max_paid_out_m))
+        self._apply_length()
+
+    def _apply_length(self) -> None:
+        self.model.tendon_range[self._tendon, 1] = self.p.stowed_length_m + self.paid_out_m
+
+    def update(self, dt: float) -> None:
+        tension = max(self.tension_n, 0.0)
+        a = dt / (self.p.load_tau_s + dt)
+        self._load += a * (tension - self._load)
+        # Torque-speed line: reeling in against the load is slower; paying out is not helped.
+        headroom = max(0.0, 1.0 - self._load / self.stall_tension_n)
+        limit = self.no_load_speed_mps * (headroom if self.commanded_mps < 0 else 1.0)
+        self.line_speed_mps = float(np.clip(self.commanded_mps, -limit, limit))
+        new = self.paid_out_m + self.line_speed_mps * dt
+        if new < 0.0 or new > self.p.max_paid_out_m:
+            self.line_speed_mps = 0.0
+        self.set_paid_out(new)
+        t = float(self.data.time)
+        if t >= self._t_next:
+            self._t_next = t + 1.0 / self.p.rate_hz
+            bias = self.p.friction_bias_n * float(np.sign(-self.line_speed_mps))
+            load = self._load + bias + self.p.load_noise_n * self.rng.standard_normal()
+            self._pending = WinchReading(t, self.paid_out_m, self.line_speed_mps, float(load))

@@ -1,0 +1,317 @@
+"""The simulated retrieval world: MuJoCo physics + the devices both computers talk to.
+
+One `SimWorld` per mission. It owns the model and data and implements, from simulation state,
+every device of `spibot.devices`: the robot's servo bus, ultrasonic pair, FSR and IMU, and the
+drone's winch, flight controller and target detector. `step()` advances one 20 ms control
+period (10 physics steps of 2 ms), driving the deck, the servos' trajectories, the sensors and
+the winch at physics rate. Ground truth (for reports and success, never for the controllers)
+comes from `truth()`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from spibot.core.faults import SensorFaults
+from spibot.core.perception import PerceptionTruth, PlanarPose
+from spibot.core.postures import Posture, posture_joints
+from spibot.core.scenarios import EpisodeSpec
+from spibot.sim.scene import robot_assets
+from spibot.sim.sensors import make_robot_sensors
+from spibot.sim.servo_bus import SimServoBus
+from spibot.sim.winch import SimWinch, SimWinchParams
+from spibot.sim.world_scene import (
+    TERRAIN_FILE,
+    build_world_xml,
+    deck_moves,
+    heightfield_bytes,
+)
+
+CONTROL_DT_S = 0.02
+AIR_DENSITY = 1.225
+
+
+class WorldParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    winch: SimWinchParams = Field(default_factory=SimWinchParams)
+    faults: SensorFaults = Field(default_factory=SensorFaults)
+    robot_drag_area_m2: float = Field(
+        0.085, gt=0, description="Cd x frontal area of the hanging robot: 1.05 x 0.3 x 0.27 m."
+    )
+    drone_transit_speed_mps: float = Field(
+        0.5, gt=0, description="Horizontal speed when repositioning with the robot hanging (est.)."
+    )
+    deck_table_chunk_s: float = Field(10.0, gt=0, description="Deck motion precomputed per chunk.")
+
+
+class SimDroneFlight:
+    """The autopilot holding station: goto() moves the set-point, wind adds the error."""
+
+    def __init__(self, world: SimWorld, x: float, y: float, altitude: float) -> None:
+        self.world = world
+        self.setpoint = np.array([x, y, altitude], dtype=float)
+        self.goal = self.setpoint.copy()
+
+    def goto(self, x_m: float, y_m: float, altitude_m: float) -> None:
+        self.goal = np.array([x_m, y_m, altitude_m], dtype=float)
+
+    def advance(self, dt: float) -> None:
+        step = self.goal - self.setpoint
+        dist = float(np.linalg.norm(step[:2]))
+        max_step = self.world.p.drone_transit_speed_mps * dt
+        if dist > max_step:
+            step[:2] *= max_step / dist
+        self.setpoint += step
+
+    def position(self) -> tuple[float, float, float]:
+        pos = self.world.drone_position()
+        return float(pos[0]), float(pos[1]), float(pos[2] - self.world.ground_z)
+
+
+@dataclass
+class Truth:
+    t: float
+    robot_xy: tuple[float, float]
+    robot_yaw: float
+    robot_in_target: tuple[float, float, float]  # x, y, yaw of the robot in the target frame
+    robot_tilt_rad: float
+    target_xyz: tuple[float, float, float]
+    target_lift_m: float  # case bottom above the surface under it
+    target_touching_robot: bool
+    tether_tension_n: float
+    paid_out_m: float
+    drone_xyz: tuple[float, float, float]
+
+
+class SimWorld:
+    def __init__(self, spec: EpisodeSpec, params: WorldParams | None = None) -> None:
+        self.spec = spec
+        self.p = params or WorldParams()
+        self.terrain = spec.build_terrain()
+        self.ground_z = float(self.terrain.height_at(spec.target.x, spec.target.y))
+        self.xml = build_world_xml(spec, self.terrain, self.p.winch.stowed_length_m)
+        assets = robot_assets() | {TERRAIN_FILE: heightfield_bytes(self.terrain)}
+        self.model = mujoco.MjModel.from_xml_string(self.xml, assets=assets)
+        self.data = mujoco.MjData(self.model)
+        m, d = self.model, self.data
+        self.n_substeps = round(CONTROL_DT_S / m.opt.timestep)
+        self._robot_body = m.body("spibot").id
+        self._target_body = m.body("target").id
+        self._target_geom = m.geom("target").id
+        self._drone_mocap = m.body_mocapid[m.body("drone").id]
+        self._anchor_site = m.site("tether_anchor").id
+        self._target_half_h = float(m.geom_size[self._target_geom][2])
+        robot_bodies = [b for b in range(m.nbody) if self._is_in_subtree(b, self._robot_body)]
+        self._robot_geoms = np.isin(m.geom_bodyid, robot_bodies)
+
+        self.deck = spec.build_deck_motion() if deck_moves(spec) else None
+        self._deck_qadr = self._deck_vadr = None
+        if self.deck is not None:
+            jid = m.joint("deck_root").id
+            self._deck_qadr, self._deck_vadr = m.jnt_qposadr[jid], m.jnt_dofadr[jid]
+            self._deck_tables: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+            self._write_deck(0.0)
+
+        wind = spec.build_wind()
+        self.wind = wind
+        self.station = spec.build_station_keeping(wind)
+        landing = spec.landings[0]
+        self.flight = SimDroneFlight(self, landing.x, landing.y, spec.params.drone_altitude_m)
+        self._place_drone()
+        self._hang_robot(landing.yaw)
+        self.servos = SimServoBus(m, d)
+        stabilizing = posture_joints(Posture.STABILIZING)
+        for i, name in enumerate(_joint_names()):
+            d.qpos[m.jnt_qposadr[m.joint(name).id]] = stabilizing[i]
+        mujoco.mj_forward(m, d)
+        self.servos.reset(stabilizing)
+        self.sensors = make_robot_sensors(
+            m, d, np.random.SeedSequence(spec.seeds.imu), faults=self.p.faults
+        )
+        self.winch = SimWinch(m, d, np.random.default_rng(spec.seeds.winch), self.p.winch)
+        self.detector = spec.build_detector()
+        mujoco.mj_forward(m, d)
+
+    # -- construction helpers --------------------------------------------------------------
+    def _is_in_subtree(self, body: int, root: int) -> bool:
+        while body > 0:
+            if body == root:
+                return True
+            body = self.model.body_parentid[body]
+        return False
+
+    def _hang_robot(self, yaw: float) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        anchor_local = m.site_pos[self._anchor_site].copy()
+        winch = d.site_xpos[m.site("winch").id].copy()
+        adr = m.jnt_qposadr[m.joint("spibot_root").id]
+        pos = winch - np.array([0.0, 0.0, self.p.winch.stowed_length_m + 0.01]) - anchor_local
+        d.qpos[adr : adr + 3] = pos
+        d.qpos[adr + 3 : adr + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+    def _place_drone(self) -> None:
+        self.data.mocap_pos[self._drone_mocap] = self.drone_position()
+        roll, pitch = self.station.drone_rpy(self.data.time)[:2]
+        self.data.mocap_quat[self._drone_mocap] = _quat_from_rpy(roll, pitch, 0.0)
+
+    def drone_position(self) -> np.ndarray:
+        offset = self.station.drone_offset(self.data.time)
+        pos = self.flight.setpoint + offset
+        return np.array([pos[0], pos[1], pos[2] + self.ground_z])
+
+    # -- the deck --------------------------------------------------------------------------
+    def _deck_table(self, chunk: int) -> tuple[np.ndarray, np.ndarray]:
+        table = self._deck_tables.get(chunk)
+        if table is None:
+            dt = self.model.opt.timestep
+            n = round(self.p.deck_table_chunk_s / dt)
+            t = (chunk * n + np.arange(n)) * dt
+            pos, _ = self.deck.pose(t)
+            quat = self.deck.quat(t)
+            lin, _ = self.deck.velocity(t)
+            ang = self.deck.angular_velocity(t, "body")
+            table = (np.hstack([pos, quat]), np.hstack([lin, ang]))
+            self._deck_tables = {chunk: table}  # keep only the current chunk
+        return table
+
+    def _write_deck(self, t: float) -> None:
+        dt = self.model.opt.timestep
+        n = round(self.p.deck_table_chunk_s / dt)
+        k = round(t / dt)
+        qpos, qvel = self._deck_table(k // n)
+        self.data.qpos[self._deck_qadr : self._deck_qadr + 7] = qpos[k % n]
+        self.data.qvel[self._deck_vadr : self._deck_vadr + 6] = qvel[k % n]
+
+    # -- stepping --------------------------------------------------------------------------
+    def step(self) -> float:
+        """Advance one control period; returns the new simulation time."""
+        m, d = self.model, self.data
+        dt = m.opt.timestep
+        self._apply_wind()
+        for _ in range(self.n_substeps):
+            if self.deck is not None:
+                self._write_deck(d.time)
+            self.servos.apply()
+            mujoco.mj_step(m, d)
+            self.sensors.update(d.time)
+            self.winch.update(dt)
+        self.flight.advance(CONTROL_DT_S)
+        self._place_drone()
+        self.detector.update(d.time, self.perception_truth())
+        return float(d.time)
+
+    def _apply_wind(self) -> None:
+        v = self.wind.velocity(self.data.time)
+        robot_vel = self.data.cvel[self._robot_body][3:]
+        rel = v - robot_vel
+        drag = 0.5 * AIR_DENSITY * self.p.robot_drag_area_m2 * float(np.linalg.norm(rel)) * rel
+        self.data.xfrc_applied[self._robot_body, :3] = drag
+
+    # -- truth -----------------------------------------------------------------------------
+    def _yaw(self, body: int) -> float:
+        mat = self.data.xmat[body]
+        return math.atan2(mat[3], mat[0])
+
+    def perception_truth(self) -> PerceptionTruth:
+        d = self.data
+        t = float(d.time)
+        rpy = self.station.drone_rpy(t)
+        robot = d.xpos[self._robot_body]
+        target = d.xpos[self._target_body]
+        return PerceptionTruth(
+            t=t,
+            camera_pos=tuple(float(v) for v in d.mocap_pos[self._drone_mocap]),
+            camera_rpy=(float(rpy[0]), float(rpy[1]), 0.0),
+            robot=PlanarPose(
+                float(robot[0]), float(robot[1]), self._yaw(self._robot_body),
+                float(d.site_xpos[self._anchor_site][2]),
+            ),
+            target=PlanarPose(
+                float(target[0]), float(target[1]), self._yaw(self._target_body),
+                float(target[2] + self._target_half_h),
+            ),
+            camera_lin_vel=tuple(float(v) for v in self.station.drone_velocity(t)),
+        )
+
+    def surface_z_below(self, x: float, y: float) -> float:
+        if self.deck is None:
+            return float(self.terrain.height_at(x, y))
+        pos, rpy = self.deck.pose(self.data.time)
+        from spibot.core.deck_motion import rotation_matrix
+
+        rot = rotation_matrix(rpy)
+        local = rot.T @ (np.array([x, y, 0.0]) - pos)
+        surface_local = np.array([local[0], local[1], float(self.terrain.height_at(local[0], local[1]))])
+        return float((pos + rot @ surface_local)[2])
+
+    def target_touching_robot(self) -> bool:
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if (g1 == self._target_geom and self._robot_geoms[g2]) or (
+                g2 == self._target_geom and self._robot_geoms[g1]
+            ):
+                return True
+        return False
+
+    def truth(self) -> Truth:
+        d = self.data
+        rx, ry = float(d.xpos[self._robot_body][0]), float(d.xpos[self._robot_body][1])
+        tx, ty, tz = (float(v) for v in d.xpos[self._target_body])
+        ryaw, tyaw = self._yaw(self._robot_body), self._yaw(self._target_body)
+        c, s = math.cos(tyaw), math.sin(tyaw)
+        dx, dy = rx - tx, ry - ty
+        rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(ryaw - tyaw))
+        zaxis = d.xmat[self._robot_body][6:9]
+        tilt = math.acos(max(-1.0, min(1.0, float(zaxis[2]))))
+        lift = tz - self._target_half_h - self.surface_z_below(tx, ty)
+        return Truth(
+            t=float(d.time),
+            robot_xy=(rx, ry),
+            robot_yaw=ryaw,
+            robot_in_target=rel,
+            robot_tilt_rad=tilt,
+            target_xyz=(tx, ty, tz),
+            target_lift_m=float(lift),
+            target_touching_robot=self.target_touching_robot(),
+            tether_tension_n=self.winch.tension_n,
+            paid_out_m=self.winch.paid_out_m,
+            drone_xyz=tuple(float(v) for v in d.mocap_pos[self._drone_mocap]),
+        )
+
+    # -- devices ---------------------------------------------------------------------------
+    @property
+    def rangefinders(self) -> list:
+        return [self.sensors.us_front, self.sensors.us_rear]
+
+
+def _joint_names() -> tuple[str, ...]:
+    from spibot.core.leg_geometry import JOINT_NAMES
+
+    return tuple(JOINT_NAMES)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )

@@ -1,0 +1,501 @@
+"""Drone mission manager against a small fake world: winch, hover, detector, scripted robot.
+
+The fake winch integrates the commanded line speed, clipped to what an MX-64AR on a 20 mm drum
+can do at the present load (linear torque-speed line). The tether load is m_robot * g while the
+robot hangs, ~0 once it rests on the ground, (m_robot + m_target) * g when it hangs holding the
+target; it reads a few percent high when reeling in and low when paying out (gear friction),
+with Gaussian noise and rare spikes, like a current-derived estimate.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydantic import ValidationError
+
+from spibot.devices import TargetObservation, WinchReading
+from spibot.drone.mission_manager import MissionManager, Outcome, Phase
+from spibot.drone.params import DroneMissionParams, G
+from spibot.drone.tether_load import Dwell, LoadLevels, LoadState, TetherLoadFilter
+from spibot.link.app_messages import (
+    AbortMission,
+    GraspConfirmed,
+    RetryReason,
+    RetryRequest,
+    RobotStatus,
+    StartMission,
+    TargetPose,
+)
+
+DT = 0.05  # 20 Hz manager rate
+TARGET_XY = (1.0, 0.0)
+DROP_XY = (0.0, 0.0)
+
+
+class FakeWorld:
+    """Drone hovering over flat ground, winch, robot on the wire, target on the ground."""
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        m_robot: float = 2.2,
+        m_target: float = 1.0,
+        altitude: float = 2.5,
+        hang_offset: float = 0.25,
+        noise_n: float = 1.5,
+        spike_prob: float = 0.01,
+    ) -> None:
+        self.rng = rng
+        self.m_robot = m_robot
+        self.m_target = m_target
+        self.altitude = altitude
+        self.hang_offset = hang_offset  # winch to robot bottom at zero line (robot 0.175 m tall)
+        self.noise_n = noise_n
+        self.spike_prob = spike_prob
+        self.ground_drop = 0.0  # deck moving away (m)
+        self.paid_out = 0.0
+        self.cmd = 0.0
+        self.speed = 0.0
+        self.commands: list[float] = []
+        self.clipped = 0  # commands the physical servo could not follow
+        self.holding_target = False
+        self.pos = np.array([DROP_XY[0], DROP_XY[1], altitude])
+        self.goal = self.pos.copy()
+        self.t = 0.0
+        # motor model: MX-64AR at 11.1 V on a 20 mm drum
+        self.v0 = 58.0 * 2 * math.pi / 60 * 0.020
+        self.t_stall = 5.5 / 0.020
+
+    # --- truth ---
+    def robot_clearance(self) -> float:
+        return self.altitude + self.ground_drop - self.hang_offset - self.paid_out
+
+    def grounded(self) -> bool:
+        return self.robot_clearance() <= 0.0
+
+    def true_load(self) -> float:
+        clearance = self.robot_clearance()
+        if clearance <= 0.0:
+            return 0.3  # wire weight
+        load = self.m_robot * G
+        if self.holding_target and clearance > 0.1:  # target hangs 0.1 m under the robot
+            load += self.m_target * G
+        if self.paid_out < 0.02:
+            load += 15.0  # stowed: platelet pressed against the stop
+        return load
+
+    # --- device: Winch ---
+    def set_line_speed(self, speed_mps: float) -> None:
+        self.cmd = speed_mps
+        self.commands.append(speed_mps)
+
+    def read(self) -> WinchReading:
+        load = self.true_load()
+        friction = -0.04 if self.speed > 0 else (0.04 if self.speed < 0 else 0.0)
+        noisy = load * (1.0 + friction) + self.rng.normal(0.0, self.noise_n)
+        if self.rng.random() < self.spike_prob:
+            noisy += 40.0
+        return WinchReading(
+            t=self.t, paid_out_m=self.paid_out, line_speed_mps=self.speed, load_n=max(0.0, noisy)
+        )
+
+    # --- device: DroneFlight ---
+    def goto(self, x_m: float, y_m: float, altitude_m: float) -> None:
+        self.goal = np.array([x_m, y_m, altitude_m])
+
+    def position(self) -> tuple[float, float, float]:
+        return tuple(float(v) for v in self.pos)  # type: ignore[return-value]
+
+    def advance(self, t: float) -> None:
+        dt = t - self.t
+        self.t = t
+        cap = self.v0 * max(0.0, 1.0 - self.true_load() / self.t_stall)
+        if abs(self.cmd) > cap + 1e-9:
+            self.clipped += 1
+        self.speed = float(np.clip(self.cmd, -cap, cap))
+        self.paid_out = max(0.0, self.paid_out + self.speed * dt)
+        step = self.goal - self.pos
+        dist = float(np.linalg.norm(step))
+        if dist > 1e-9:
+            self.pos = self.pos + step * min(1.0, 1.0 * dt / dist)  # 1 m/s
+
+
+class FakeDetector:
+    """10 Hz observations of the target while the robot is on the ground."""
+
+    def __init__(self, world: FakeWorld) -> None:
+        self.world = world
+        self.last_frame = -1
+
+    def read(self) -> TargetObservation | None:
+        w = self.world
+        frame = int(w.t * 10.0 + 1e-6)
+        if not w.grounded() or frame == self.last_frame:
+            return None
+        self.last_frame = frame
+        return TargetObservation(t_capture=w.t - 0.05, x_m=0.9, y_m=0.1, yaw_rad=0.2)
+
+
+@dataclass
+class Attempt:
+    """What the scripted robot does on one attempt: `retry`, `grasp`, `false_grasp`, `idle`."""
+
+    action: str
+    after_s: float = 5.0
+
+
+@dataclass
+class FakeLinkRobot:
+    """Link and scripted robot in one: records what the drone sent, answers per the script."""
+
+    world: FakeWorld
+    script: list[Attempt]
+    outage: tuple[float, float] | None = None  # (from, to) both directions dropped
+    sent: list[tuple[float, object, float]] = field(default_factory=list)  # (t, msg, paid_out)
+    received: list[tuple[float, object]] = field(default_factory=list)
+    _queue: list[object] = field(default_factory=list)
+    _started: dict[int, float] = field(default_factory=dict)
+    _current: int | None = None
+    _done: set[int] = field(default_factory=set)
+    _next_status = 0.0
+
+    def _up(self, t: float) -> bool:
+        return self.outage is None or not (self.outage[0] <= t < self.outage[1])
+
+    def send(self, msg: object, t: float) -> None:
+        self.sent.append((t, msg, self.world.paid_out))
+        if not self._up(t):
+            return
+        if isinstance(msg, StartMission) and msg.attempt not in self._started:
+            self._started[msg.attempt] = t
+            self._current = msg.attempt
+        elif isinstance(msg, AbortMission):
+            self._current = None
+            self.world.holding_target = False
+
+    def poll(self, t: float) -> list[object]:
+        if self._current is not None and self._current not in self._done:
+            n = self._current
+            plan = self.script[min(n, len(self.script)) - 1]
+            if t - self._started[n] >= plan.after_s:
+                self._done.add(n)
+                if plan.action == "retry":
+                    self._queue.append(RetryRequest(reason=RetryReason.UNSTABLE))
+                elif plan.action == "grasp":
+                    self.world.holding_target = True
+                    self._queue.append(GraspConfirmed())
+                elif plan.action == "false_grasp":
+                    self._queue.append(GraspConfirmed())
+        if t >= self._next_status:
+            self._next_status = t + 0.5
+            self._queue.append(RobotStatus(action="idle", load_state="?", tilt_rad=0.0))
+        out, self._queue = self._queue, []
+        if not self._up(t):
+            return []
+        self.received.extend((t, m) for m in out)
+        return out
+
+    def of_type(self, kind: type) -> list[tuple[float, object, float]]:
+        return [item for item in self.sent if isinstance(item[1], kind)]
+
+
+def run(
+    script: list[Attempt],
+    seed: int = 0,
+    params: DroneMissionParams | None = None,
+    outage: tuple[float, float] | None = None,
+    until: float = 400.0,
+    on_tick=None,
+    physical_check: bool = True,
+    **world_kwargs,
+):
+    world = FakeWorld(np.random.default_rng(seed), **world_kwargs)
+    link = FakeLinkRobot(world, script, outage=outage)
+    params = params or DroneMissionParams()
+    mgr = MissionManager(
+        world,
+        world,
+        FakeDetector(world),
+        link,
+        drop_xy=DROP_XY,
+        params=params,
+        target_world_xy=lambda t: TARGET_XY,
+    )
+    trace: list[tuple[float, str, float]] = []
+    t = 0.0
+    while t < until and not mgr.done:
+        world.advance(t)
+        mgr.step(t)
+        trace.append((t, mgr.phase.value, world.paid_out))
+        if on_tick is not None:
+            on_tick(t, world, mgr)
+        t = round(t + DT, 10)
+    # Every mission, whatever its script: commands within the documented winch limit, and
+    # never faster than the physical servo could follow.
+    limit = params.line_speed_limit_mps
+    assert max(abs(c) for c in world.commands) <= limit + 1e-12
+    assert world.clipped == 0 or not physical_check
+    return mgr, world, link, trace
+
+
+def drop_length(world: FakeWorld) -> float:
+    return world.altitude - world.hang_offset
+
+
+# --- the main scripted mission ---------------------------------------------------------------
+
+
+def test_retry_then_grasp_succeeds_on_attempt_two():
+    mgr, world, link, trace = run([Attempt("retry", 5.0), Attempt("grasp", 8.0)])
+    s = mgr.summary()
+    assert mgr.done and s["outcome"] == "success" and s["claimed_success"] is True
+    assert s["attempts"] == 2 and s["retries"] == 1
+    assert s["retry_reasons"] == ["retry_request:unstable"]
+    starts = link.of_type(StartMission)
+    assert sorted({m.attempt for _, m, _ in starts}) == [1, 2]
+    # truth agrees: the target is on board and the robot is stowed
+    assert world.holding_target and world.paid_out < 0.02
+    # after the retry request: AbortMission, reel in >= 1 m above the surface, new drop point
+    t_retry = next(t for t, m in link.received if isinstance(m, RetryRequest))
+    aborts = [t for t, _, _ in link.of_type(AbortMission)]
+    assert aborts and aborts[0] >= t_retry and aborts[0] - t_retry < 0.2
+    t_second = min(t for t, m, _ in starts if m.attempt == 2)
+    between = [paid for t, _, paid in trace if t_retry < t < t_second]
+    assert min(between) <= drop_length(world) - 0.95
+    first, second = (np.array(p) for p in s["drop_points"][:2])
+    target = np.array(TARGET_XY)
+    assert np.linalg.norm(second - target) == pytest.approx(1.0, abs=1e-9)
+    b1 = math.atan2(*(first - target)[::-1])
+    b2 = math.atan2(*(second - target)[::-1])
+    assert abs(math.remainder(b2 - b1, 2 * math.pi)) == pytest.approx(math.radians(120), abs=1e-6)
+    # the drone actually flew there before lowering again
+    phases = [tr["to"] for tr in s["transitions"]]
+    assert phases[phases.index("retract") :][:3] == ["retract", "reposition", "lower"]
+    # phase times in order
+    times = s["times"]
+    assert times["descent_start"][0] < times["touchdown"][0] < times["start_sent"][0]
+    assert times["grasp_confirmed"][0] < times["lifted"][0] < times["verified"][0]
+    assert s["verified_load_n"] > s["hanging_load_n"] + 0.5 * 1.0 * G
+    json.dumps(s)  # plain data for the report
+
+
+def test_touchdown_detected_slack_paid_and_start_sent_after_touchdown():
+    mgr, world, link, trace = run([Attempt("grasp", 8.0)])
+    s = mgr.summary()
+    t_touch = s["times"]["touchdown"][0]
+    # truth: the robot's first ground contact
+    t_contact = next(t for t, _, paid in trace if paid >= drop_length(world))
+    assert t_contact < t_touch < t_contact + 1.5
+    t0, start, paid_at_start = link.of_type(StartMission)[0]
+    assert start.attempt == 1 and t0 > t_touch
+    assert paid_at_start - drop_length(world) >= 0.35  # ~0.4 m slack (minus detection lag)
+    assert len(link.of_type(StartMission)) == 3  # repeated against radio loss
+    assert s["outcome"] == "success"
+
+
+def test_target_poses_streamed_during_ground_phase_only():
+    mgr, world, link, _ = run([Attempt("grasp", 8.0)])
+    poses = link.of_type(TargetPose)
+    t_start = link.of_type(StartMission)[0][0]
+    t_grasp = mgr.summary()["times"]["grasp_confirmed"][0]
+    assert all(t_start <= t <= t_grasp for t, _, _ in poses)
+    assert len(poses) >= 0.9 * 10 * (t_grasp - t_start) - 2  # the detector's 10 Hz
+    assert poses[0][1] == TargetPose(t_capture=poses[0][0] - 0.05, x_m=0.9, y_m=0.1, yaw_rad=0.2)
+
+
+def test_calibration_learns_the_hanging_load():
+    for mass in (1.8, 2.5):
+        mgr, *_ = run([Attempt("grasp", 3.0)], m_robot=mass, seed=3)
+        assert mgr.summary()["hanging_load_n"] == pytest.approx(mass * G, abs=1.0)
+
+
+def test_calibration_out_of_bounds_never_lowers():
+    mgr, world, link, trace = run([Attempt("grasp", 3.0)], m_robot=4.0)
+    s = mgr.summary()
+    assert s["outcome"] == "calibration_failed" and not s["claimed_success"]
+    assert max(paid for _, _, paid in trace) < 0.35
+    assert not link.of_type(StartMission) and world.paid_out < 0.02
+
+
+# --- failed grasps, give up, time ----------------------------------------------------------
+
+
+def test_grasp_confirmed_but_load_says_robot_alone_is_not_success():
+    mgr, world, link, _ = run([Attempt("false_grasp", 6.0), Attempt("grasp", 6.0)])
+    s = mgr.summary()
+    assert s["retry_reasons"][0].startswith("grasp_not_verified")
+    assert s["attempts"] == 2 and s["outcome"] == "success" and s["claimed_success"]
+    assert len(s["times"]["grasp_confirmed"]) == 2 and len(s["times"]["verified"]) == 1
+
+
+def test_false_grasps_every_time_give_up_unclaimed():
+    mgr, world, link, _ = run([Attempt("false_grasp", 4.0)] * 3)
+    s = mgr.summary()
+    assert s["claimed_success"] is False and s["outcome"] == "gave_up_attempts"
+    assert s["attempts"] == 3 and not world.holding_target and world.paid_out < 0.02
+
+
+def test_give_up_after_max_attempts():
+    mgr, world, link, _ = run([Attempt("retry", 3.0)] * 5)
+    s = mgr.summary()
+    assert s["outcome"] == "gave_up_attempts" and s["attempts"] == 3 and s["retries"] == 3
+    assert max(m.attempt for _, m, _ in link.of_type(StartMission)) == 3
+    assert len(s["drop_points"]) == 3 and world.paid_out < 0.02
+    assert mgr.phase is Phase.FAILED
+
+
+def test_mission_time_limit_stops_on_the_ground():
+    params = DroneMissionParams(mission_time_limit_s=70.0)
+    mgr, world, link, _ = run([Attempt("idle")], params=params)
+    s = mgr.summary()
+    assert s["outcome"] == "gave_up_time" and s["attempts"] == 1
+    abort_t = link.of_type(AbortMission)[0][0]
+    assert 70.0 < abort_t < 70.2 and world.paid_out < 0.02
+
+
+def test_ground_timeout_leads_to_retry():
+    params = DroneMissionParams(ground_timeout_s=10.0)
+    mgr, *_ = run([Attempt("idle"), Attempt("grasp", 5.0)], params=params)
+    s = mgr.summary()
+    assert s["retry_reasons"] == ["ground_timeout"] and s["outcome"] == "success"
+
+
+# --- link loss ------------------------------------------------------------------------------
+
+
+def _start_time(script, **kw) -> float:
+    _, _, link, _ = run(script, until=200.0, **kw)
+    return link.of_type(StartMission)[0][0]
+
+
+def test_link_loss_on_ground_reels_in_then_retries_when_link_returns():
+    t_start = _start_time([Attempt("grasp", 8.0)])
+    outage = (t_start + 2.0, t_start + 30.0)
+    mgr, world, link, _ = run([Attempt("idle"), Attempt("grasp", 6.0)], outage=outage)
+    s = mgr.summary()
+    assert s["retry_reasons"] == ["link_lost"]
+    last_rx = max(t for t, _ in link.received if t < outage[1])
+    t_retract = next(tr["t"] for tr in s["transitions"] if tr["to"] == "retract")
+    assert 5.0 < t_retract - last_rx < 5.0 + 2 * DT
+    assert "link_wait" in [tr["to"] for tr in s["transitions"]]
+    t_second = min(t for t, m, _ in link.of_type(StartMission) if m.attempt == 2)
+    assert t_second > outage[1]
+    assert s["outcome"] == "success" and s["claimed_success"]
+
+
+def test_permanent_link_loss_aborts_and_stows():
+    t_start = _start_time([Attempt("grasp", 8.0)])
+    mgr, world, *_ = run([Attempt("idle")], outage=(t_start + 2.0, 1e9))
+    s = mgr.summary()
+    assert s["outcome"] == "link_lost" and not s["claimed_success"] and world.paid_out < 0.02
+
+
+def test_lost_grasp_message_but_load_shows_target_is_verified():
+    """GraspConfirmed lost in a link outage: retract finds the target's weight on the wire."""
+    t_start = _start_time([Attempt("grasp", 8.0)])
+    mgr, world, *_ = run([Attempt("grasp", 4.0)], outage=(t_start + 3.0, t_start + 40.0))
+    s = mgr.summary()
+    assert s["retry_reasons"] == ["link_lost"] and s["outcome"] == "success"
+    assert s["claimed_success"] and world.holding_target and s["attempts"] == 1
+
+
+# --- ground phase slack, faults ---------------------------------------------------------------
+
+
+def test_deck_falling_away_gets_more_slack():
+    state = {}
+
+    def deck(t, world, mgr):
+        if mgr.phase is Phase.GROUND and "t" not in state:
+            state["t"] = t
+            state["paid"] = world.paid_out
+        if "t" in state and t > state["t"] + 2.0:
+            world.ground_drop = 0.6  # the deck sinks 0.6 m, more than the 0.4 m slack
+        if "t" in state and t > state["t"] + 15.0 and "slack" not in state:
+            state["slack"] = -world.robot_clearance()  # line beyond ground contact
+
+    mgr, *_ = run([Attempt("grasp", 20.0)], on_tick=deck)
+    assert state["slack"] == pytest.approx(0.4, abs=0.05)  # the full slack margin restored
+    assert mgr.summary()["outcome"] == "success"
+
+
+def test_overload_stops_the_winch():
+    def snag(t, world, mgr):
+        if mgr.phase is Phase.LIFT:
+            world.m_robot = 8.0  # robot snagged under something while lifting
+
+    mgr, world, *_ = run([Attempt("grasp", 4.0)], on_tick=snag, physical_check=False)
+    assert mgr.outcome is Outcome.TETHER_FAULT and not mgr.claimed_success
+    assert world.commands[-1] == 0.0
+
+
+def test_no_winch_readings_is_a_fault():
+    class DeadWinch:
+        def set_line_speed(self, speed_mps: float) -> None:
+            self.last = speed_mps
+
+        def read(self):
+            return None
+
+    world = FakeWorld(np.random.default_rng(0))
+    winch = DeadWinch()
+    link = FakeLinkRobot(world, [Attempt("idle")])
+    mgr = MissionManager(winch, world, FakeDetector(world), link, drop_xy=DROP_XY)
+    for k in range(40):
+        mgr.step(k * DT)
+    assert mgr.outcome is Outcome.WINCH_FAULT and winch.last == 0.0
+
+
+# --- parameters and the load estimate --------------------------------------------------------
+
+
+def test_default_winch_sizing_figures():
+    p = DroneMissionParams()
+    assert p.no_load_line_speed_mps == pytest.approx(0.1215, abs=1e-4)
+    assert p.stall_tension_n == pytest.approx(275.0)
+    assert p.design_load_n <= 0.2 * p.stall_tension_n
+    assert p.line_speed_limit_mps == pytest.approx(0.0987, abs=1e-3)
+
+
+def test_params_reject_a_drum_too_large_for_the_servo_and_speeds_over_limit():
+    with pytest.raises(ValidationError, match="drum_radius_m"):
+        DroneMissionParams(drum_radius_m=0.03)
+    with pytest.raises(ValidationError, match="descent_speed_mps"):
+        DroneMissionParams(descent_speed_mps=0.12)
+    with pytest.raises(ValidationError):
+        DroneMissionParams(unknown_field=1)
+
+
+def test_filter_rejects_a_single_spike_and_converges():
+    f = TetherLoadFilter(tau_s=0.3, median_window=5)
+    for k in range(100):
+        value = f.update(k * 0.02, 20.0 + (300.0 if k == 50 else 0.0))
+        assert value == pytest.approx(20.0)
+    for k in range(100, 200):
+        f.update(k * 0.02, 0.0)
+    assert f.value == pytest.approx(0.0, abs=0.1)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(0.0, 100.0), min_size=1, max_size=60))
+def test_filter_stays_within_the_inputs(loads):
+    f = TetherLoadFilter(tau_s=0.3, median_window=5)
+    for k, load in enumerate(loads):
+        value = f.update(k * 0.02, load)
+        assert min(loads) - 1e-9 <= value <= max(loads) + 1e-9
+
+
+def test_levels_and_dwell():
+    levels = LoadLevels.from_hanging(20.0, 0.25, 9.81, 0.5)
+    assert levels.classify(4.0) is LoadState.SLACK
+    assert levels.classify(20.0) is LoadState.HANGING
+    assert levels.classify(25.0) is LoadState.WITH_TARGET
+    d = Dwell(0.5)
+    assert not d.update(0.0, True) and not d.update(0.4, True) and d.update(0.5, True)
+    assert not d.update(0.6, False) and not d.update(1.0, True)
