@@ -24,6 +24,7 @@ from spibot.core import leg_geometry as geo
 TRIPOD_A = np.array([True, False, True, False, True, False])  # lf, rm, lr  (canonical order)
 _SIDE = np.where(geo.IS_LEFT, 1.0, -1.0)
 SERVO_MAX_SPEED_RADPS = np.deg2rad(60.0) / 0.18  # HX-35H no-load, reference/hardware.md
+LIFT_FULL_AT_STRIDE = 0.5  # swing lift reaches full height at half of the full stride
 
 
 class GaitParams(BaseModel):
@@ -63,9 +64,11 @@ class GaitParams(BaseModel):
 
     @model_validator(mode="after")
     def _within_servo_speed(self) -> GaitParams:
-        # Peak joint rates of the cosine/sine swing profiles over half a period.
+        # Peak joint rates of the cosine/sine swing profiles over half a period; the lift also
+        # grows with the stride ramp while a leg is in swing.
         half = self.period_s / 2
-        peak = np.pi * max(self.coxa_amplitude_rad, self.lift_rad) / half
+        ramp_rate = self.lift_rad / (LIFT_FULL_AT_STRIDE * self.ramp_time_s)
+        peak = max(np.pi * self.coxa_amplitude_rad / half, np.pi * self.lift_rad / half + ramp_rate)
         if peak > self.servo_max_speed_radps:
             raise ValueError(
                 f"period {self.period_s} s is too short: swing needs {peak:.2f} rad/s, the "
@@ -121,6 +124,14 @@ class TripodGait:
         """True while the stride has not yet decayed to zero."""
         return abs(self._amp_v) + abs(self._amp_w) > 1e-6
 
+    def executed_command(self) -> tuple[float, float]:
+        """(v, omega) the stride is executing now (ramped), for odometry."""
+        amp = self.params.coxa_amplitude_rad
+        return (
+            self._amp_v / amp * self.max_forward_speed_mps,
+            self._amp_w / amp * self.max_yaw_rate_radps,
+        )
+
     def step(self, v: float, omega: float, dt: float | None = None) -> np.ndarray:
         """Advance by one tick (dt, default params.tick_s) and return the 12 joint targets."""
         p = self.params
@@ -136,10 +147,10 @@ class TripodGait:
     def joints_at(self, phase: float) -> np.ndarray:
         """Joint targets (12) for the current amplitudes at gait phase `phase` of tripod A."""
         p = self.params
-        # Feet lift in proportion to the stride until a quarter of full stride, so a robot
-        # that is stopping settles onto all six feet instead of marching in place.
+        # Feet lift in proportion to the stride until half of full stride, so a robot that is
+        # stopping settles onto all six feet instead of marching in place.
         stride = abs(self._amp_v) + abs(self._amp_w)
-        lift = p.lift_rad * min(1.0, stride / (0.25 * p.coxa_amplitude_rad))
+        lift = p.lift_rad * min(1.0, stride / (LIFT_FULL_AT_STRIDE * p.coxa_amplitude_rad))
         u_a, lift_a = _leg_profile(phase % 1.0, lift)
         u_b, lift_b = _leg_profile((phase + 0.5) % 1.0, lift)
         u = np.where(TRIPOD_A, u_a, u_b)

@@ -102,6 +102,8 @@ class MissionManager:
         self.link = link
         self._target_world_xy = target_world_xy
         self._target_xy: tuple[float, float] | None = target_xy_hint
+        self._lift_xy: tuple[float, float] | None = None
+        self._lift_over_t = 0.0
         self._drop_xy = (float(drop_xy[0]), float(drop_xy[1]))
 
         self.phase: Phase | None = None
@@ -404,6 +406,11 @@ class MissionManager:
             if isinstance(msg, GraspConfirmed):
                 self.times["grasp_confirmed"].append(t)
                 self._samples = []
+                # The robot walked ~1 m from the drop point to the target: fly over it first,
+                # or the wire lifts it at an angle and it swings off with the case.
+                self._lift_xy = self._target_xy or self._drop_xy
+                self._lift_over_t = t
+                self.flight.goto(*self._lift_xy, self.p.hover_altitude_m)
                 self._enter(t, Phase.LIFT, "GraspConfirmed")
                 self._on_lift(t)
                 return
@@ -448,8 +455,23 @@ class MissionManager:
         self._flush_outbox(t)
         self._enter(t, Phase.RETRACT, reason)
 
+    def _over_lift_point(self, t: float) -> bool:
+        if self._lift_xy is None:
+            return True
+        x, y, _ = self.flight.position()
+        near = (
+            math.hypot(x - self._lift_xy[0], y - self._lift_xy[1]) <= self.p.lift_over_tolerance_m
+        )
+        if near or t - self._lift_over_t > self.p.lift_over_timeout_s:
+            self._lift_xy = None
+            return True
+        return False
+
     def _on_lift(self, t: float) -> None:
         assert self._touchdown_m is not None and self._levels is not None
+        if not self._over_lift_point(t):
+            self._command(0.0)
+            return
         self._command(-self.p.lift_speed_mps)
         clear_m = max(self._stow_m or 0.0, self._touchdown_m - self.p.verify_height_m)
         if self._paid > clear_m + self.p.length_tolerance_m:

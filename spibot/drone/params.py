@@ -82,6 +82,15 @@ class DroneMissionParams(BaseModel):
         description="Floor on the approach speed so a length goal is reached, not crept up on "
         "(est.).",
     )
+    lift_over_tolerance_m: float = Field(
+        0.08,
+        gt=0,
+        description="Before lifting, fly over the grasped target to within this (a wire at an "
+        "angle swings the robot and the case off on lift-off).",
+    )
+    lift_over_timeout_s: float = Field(
+        15.0, gt=0, description="Lift anyway if the drone cannot get over the robot in time."
+    )
     length_tolerance_m: float = Field(
         0.01, gt=0.0, description="A length goal counts as reached within this (est.)."
     )

@@ -51,16 +51,22 @@ def plot_timeline(report: dict, path: Path) -> Path:
     estimate = np.asarray(report.get("estimate") or [], dtype=float)
     if estimate.size:
         estimate = estimate.reshape(-1, 3)
-        ax_d.plot(estimate[:, 0], estimate[:, 1], ".", ms=2, color="#444444", label="robot's estimate")
+        ax_d.plot(
+            estimate[:, 0], estimate[:, 1], ".", ms=2, color="#444444", label="robot's estimate"
+        )
         ax_h.plot(estimate[:, 0], np.degrees(estimate[:, 2]), ".", ms=2, color="#444444")
     ax_d.set_ylabel("distance to target [m]")
     ax_h.set_ylabel("heading error [deg]")
     ax_h.set_xlabel("mission time [s]")
     used = [a for a in ACTION_COLOURS if any(s["action"] == a for s in report.get("actions", []))]
     handles = [Patch(color=ACTION_COLOURS[a], alpha=0.6, label=a) for a in used]
-    ax_d.legend(handles=handles + ax_d.get_legend_handles_labels()[0], loc="upper right", fontsize=8, ncol=2)
+    ax_d.legend(
+        handles=handles + ax_d.get_legend_handles_labels()[0], loc="upper right", fontsize=8, ncol=2
+    )
     title = f"{report.get('scenario')} seed {report.get('seed')} - {report.get('planner')}"
-    title += " - success" if report.get("success") else f" - failed ({report.get('failure_reason')})"
+    title += (
+        " - success" if report.get("success") else f" - failed ({report.get('failure_reason')})"
+    )
     ax_d.set_title(title)
     for ax in (ax_d, ax_h):
         ax.grid(alpha=0.3)
@@ -82,8 +88,14 @@ def plot_trajectory(report: dict, path: Path) -> Path:
         sc = ax.scatter(x, y, c=t, cmap="viridis", s=6)
         step = max(1, len(traj) // 25)
         ax.quiver(
-            x[::step], y[::step], np.cos(yaw[::step]), np.sin(yaw[::step]), t[::step],
-            cmap="viridis", scale=18, width=0.004,
+            x[::step],
+            y[::step],
+            np.cos(yaw[::step]),
+            np.sin(yaw[::step]),
+            t[::step],
+            cmap="viridis",
+            scale=18,
+            width=0.004,
         )
         fig.colorbar(sc, ax=ax, label="mission time [s]")
         span = max(0.6, float(np.max(np.abs(np.r_[x, y]))) + 0.2)

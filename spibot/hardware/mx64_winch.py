@@ -75,10 +75,11 @@ class Mx64WinchConfig(BaseModel):
     baud: int = Field(57600, gt=0, description="Factory Baud Rate 1 = 57600 (HW).")
     servo_id: int = Field(1, ge=0, le=252, description="Factory ID 1 (e-manual).")
     drum_radius_m: float = Field(
-        0.015,
+        0.020,
         gt=0.0,
-        description="Effective drum radius to the line's centre (HW: 15 mm drum example). "
-        "Measure it: line speed and load scale with it.",
+        description="Effective drum radius to the line's centre; 20 mm, shared with "
+        "DroneMissionParams and SimWinchParams (275 N stall tension, 0.121 m/s no-load; the "
+        "HW note's 15 mm drum would cap the loaded line speed at 0.078 m/s). Measure it.",
     )
     payout_direction: Literal[1, -1] = Field(
         1,

@@ -125,7 +125,9 @@ class Behaviours:
         if action == Action.ALIGNING:
             return self._walk(0.0, self._turn_command(state.heading_error_rad))
         if action == Action.APPROACHING:
-            return self._walk(self._approach_speed(state), self._turn_command(state.heading_error_rad))
+            return self._walk(
+                self._approach_speed(state), self._turn_command(state.heading_error_rad)
+            )
         if action == Action.FORWARD_APPROACHING:
             omega = 0.0
             if state.distance_m > self.p.forward_hold_radius_m:

@@ -105,7 +105,9 @@ class RobotRuntime:
         self.p = params or RuntimeParams()
         self.devices = devices
         self.link = link
-        self.planner = make_planner(planner, selection_params) if isinstance(planner, str) else planner
+        self.planner = (
+            make_planner(planner, selection_params) if isinstance(planner, str) else planner
+        )
         tilt_threshold = getattr(getattr(self.planner, "params", None), "tilt_threshold_rad", None)
         self.estimator = MissionStateEstimator(self.p.estimator, tilt_threshold_rad=tilt_threshold)
         self.behaviours = Behaviours(self.p.behaviours)
@@ -116,6 +118,7 @@ class RobotRuntime:
         self._t_status: float | None = None
         self._want_positions = False
         self._booted = False
+        self.t_start = 0.0
         self.last_action = Action.IDLE
 
     # -- inputs ----------------------------------------------------------------------------
@@ -143,6 +146,7 @@ class RobotRuntime:
             if msg.attempt == self.attempt and self.mode == Mode.GROUND:
                 return  # a repeated copy of the start we already act on
             self.attempt = msg.attempt
+            self.t_start = t
             self.mode = Mode.GROUND
             self.grasp_failed = False
             self._retry_sent = False
@@ -224,9 +228,12 @@ class RobotRuntime:
             self.behaviours.reset()
         elif (
             action != Action.GRASPING
+            and t - self.t_start > self.estimator.tracker.p.lost_s
             and self.estimator.target_lost(t)
             and not self._retry_sent
         ):
+            # No pose for lost_s (the start counts as one): the drone cannot see the target
+            # any more, so a new landing is the way out.
             self.link.send(RetryRequest(RetryReason.TARGET_LOST), t)
             sent.append("RetryRequest:target_lost")
             self._retry_sent = True

@@ -114,16 +114,37 @@ def _common_parts(options: SceneOptions, ground_z: float) -> tuple[list[str], li
         f'<body name="target" pos="{tx:g} {ty:g} {ground_z + height / 2 + 0.001:g}" '
         f'euler="0 0 {options.target_yaw_rad:g}">'
         '<freejoint name="target_root"/>'
+        # The shell (contype 2) touches the robot and plain floors but not heightfields
+        # (contype 0 there): a box on a 1 cm heightfield makes up to 50 jittering contacts.
+        # It stands on the terrain on four moulded feet at its bottom corners instead.
         f'<geom name="target" type="box" size="{length / 2:g} {width / 2:g} {height / 2:g}" '
-        f'mass="{options.target_mass_kg:g}" material="pelican" '
+        f'mass="{options.target_mass_kg:g}" material="pelican" contype="2" conaffinity="1" '
         f'friction="{options.target_friction:g} 0.005 0.0001"/>'
-        "</body>"
+        + "".join(
+            f'<geom name="target_foot{i}" type="sphere" size="0.006" mass="0" '
+            f'pos="{sx * (length / 2 - 0.012):g} {sy * (width / 2 - 0.012):g} '
+            f'{-height / 2 + 0.006:g}" contype="1" conaffinity="0" rgba="0.2 0.2 0.2 1" '
+            f'friction="{options.target_friction:g} 0.005 0.0001"/>'
+            for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1)))
+        )
+        # Corner bumpers on the lid: a case knocked on its side still rests on the terrain.
+        + "".join(
+            f'<geom name="target_corner{i}" type="sphere" size="0.006" mass="0" '
+            f'pos="{sx * (length / 2 - 0.006):g} {sy * (width / 2 - 0.006):g} '
+            f'{height / 2 - 0.006:g}" contype="1" conaffinity="0" rgba="0.2 0.2 0.2 1" '
+            f'friction="{options.target_friction:g} 0.005 0.0001"/>'
+            for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1)))
+        )
+        + "</body>"
     )
     drone = (
         f'<body name="drone" mocap="true" pos="{dx:g} {dy:g} {ground_z + options.drone_altitude_m:g}">'
         '<geom name="drone_frame" type="box" size="0.20 0.25 0.04" contype="0" conaffinity="0" '
         'group="2" rgba="0.2 0.2 0.2 0.6"/>'
         '<site name="winch" pos="0 0 -0.05" size="0.01"/>'
+        # The drone's downward camera (perception model: 80 deg diagonal at 4:3 -> ~67 deg
+        # vertical); it looks along the drone's -z.
+        '<camera name="drone_cam" pos="0.12 0 -0.06" xyaxes="0 -1 0 -1 0 0" fovy="67"/>'
         "</body>"
     )
     worldbody = [light, target, drone] if options.with_target else [light, drone]
@@ -143,7 +164,7 @@ def build_scene_xml(
     """The scene's MJCF text; it includes `spibot.xml`, which must sit beside it (or in assets)."""
     if scenario not in _SCENARIOS:
         raise ConfigError(
-            f"unknown scenario {scenario!r}; valid scenarios: {', '.join(scenario_names())}"
+            f"unknown scenario {scenario!r}; valid scenarios: {', '.join(all_scenario_names())}"
         )
     if options is None:
         options = SceneOptions()
@@ -151,9 +172,14 @@ def build_scene_xml(
         options = SceneOptions.model_validate(options)
     rng = np.random.default_rng(seed)
     parts = _SCENARIOS[scenario](rng, options)
+    return compose_scene_xml(scenario, parts, options)
+
+
+def compose_scene_xml(name: str, parts: SceneParts, options: SceneOptions) -> str:
+    """A scenario's ground and extras + the parts every mission needs, as MJCF text."""
     assets, worldbody, top_level = _common_parts(options, parts.ground_z)
     lines = [
-        f'<mujoco model="spibot_{scenario}">',
+        f'<mujoco model="spibot_{name}">',
         f'  <include file="{ROBOT_FILE}"/>',
         # Euler integrates the servos' back-EMF joint damping implicitly (position actuators
         # have no velocity term, so implicitfast adds nothing but cost). Pyramidal cones with
@@ -195,13 +221,29 @@ def export_scene(
     """Write the scene to `out` (a .xml path, or a directory) with the robot file and PNGs beside."""
     out = Path(out)
     path = out if out.suffix == ".xml" else out / f"{scenario}.xml"
-    xml = build_scene_xml(scenario, seed, options)  # raises ConfigError before touching disk
+    extra_files: dict[str, bytes] = {}
+    if scenario not in _SCENARIOS and options is None:
+        # The retrieval world's scenarios (terrain, deck, per-seed episode).
+        from spibot.sim.world_scene import world_scene_files
+
+        xml, extra_files = world_scene_files(scenario, seed)
+    else:
+        xml = build_scene_xml(scenario, seed, options)  # raises ConfigError before any write
     path.parent.mkdir(parents=True, exist_ok=True)
     for asset in ASSET_DIR.iterdir():
         if asset.suffix in (".xml", ".png"):
             shutil.copyfile(asset, path.parent / asset.name)
+    for name, content in extra_files.items():
+        (path.parent / name).write_bytes(content)
     path.write_text(xml)
     return path
+
+
+def all_scenario_names() -> tuple[str, ...]:
+    """Every name export_scene accepts: the robot-only scenes and the world's scenarios."""
+    from spibot.core.scenarios import scenario_names as world_names
+
+    return tuple(sorted(set(scenario_names()) | set(world_names())))
 
 
 def place_robot(

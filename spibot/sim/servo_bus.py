@@ -64,7 +64,9 @@ class SimServoBus:
         t = float(self.data.time)
         current = self.setpoint(t)
         target = self._quantise(np.clip(positions, self._lo, self._hi))
-        move_time = min(max(round(move_time_s / p.time_unit_s), 0) * p.time_unit_s, p.max_move_time_s)
+        move_time = min(
+            max(round(move_time_s / p.time_unit_s), 0) * p.time_unit_s, p.max_move_time_s
+        )
         self._start = current
         self._target = target
         self._delta = target - current

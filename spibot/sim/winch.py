@@ -37,6 +37,12 @@ class SimWinchParams(BaseModel):
         0.6, ge=0, description="Gear friction seen in the current, sign of motion (est.)."
     )
     rate_hz: float = Field(50.0, gt=0, description="Present Current/Position polling rate.")
+    max_accel_mps2: float = Field(
+        0.3,
+        gt=0,
+        description="Line acceleration limit: the MX-64's Profile Acceleration trapezoid, set "
+        "so a start/stop does not jerk the hanging robot (est.).",
+    )
 
 
 class SimWinch:
@@ -90,7 +96,9 @@ class SimWinch:
         # Torque-speed line: reeling in against the load is slower; paying out is not helped.
         headroom = max(0.0, 1.0 - self._load / self.stall_tension_n)
         limit = self.no_load_speed_mps * (headroom if self.commanded_mps < 0 else 1.0)
-        self.line_speed_mps = float(np.clip(self.commanded_mps, -limit, limit))
+        wanted = float(np.clip(self.commanded_mps, -limit, limit))
+        max_dv = self.p.max_accel_mps2 * dt
+        self.line_speed_mps += float(np.clip(wanted - self.line_speed_mps, -max_dv, max_dv))
         new = self.paid_out_m + self.line_speed_mps * dt
         if new < 0.0 or new > self.p.max_paid_out_m:
             self.line_speed_mps = 0.0

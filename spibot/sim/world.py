@@ -26,10 +26,10 @@ from spibot.sim.sensors import make_robot_sensors
 from spibot.sim.servo_bus import SimServoBus
 from spibot.sim.winch import SimWinch, SimWinchParams
 from spibot.sim.world_scene import (
-    TERRAIN_FILE,
     build_world_xml,
     deck_moves,
     heightfield_bytes,
+    terrain_file,
 )
 
 CONTROL_DT_S = 0.02
@@ -96,11 +96,14 @@ class SimWorld:
         self.terrain = spec.build_terrain()
         self.ground_z = float(self.terrain.height_at(spec.target.x, spec.target.y))
         self.xml = build_world_xml(spec, self.terrain, self.p.winch.stowed_length_m)
-        assets = robot_assets() | {TERRAIN_FILE: heightfield_bytes(self.terrain)}
+        assets = robot_assets() | {terrain_file(spec): heightfield_bytes(self.terrain)}
         self.model = mujoco.MjModel.from_xml_string(self.xml, assets=assets)
         self.data = mujoco.MjData(self.model)
         m, d = self.model, self.data
         self.n_substeps = round(CONTROL_DT_S / m.opt.timestep)
+        # The servo ramp is written twice per tick (B's measurement: every step costs ~15 %
+        # speed for no visible difference at 5.8 rad/s over 10 ms).
+        self.servo_write_every = max(1, self.n_substeps // 2)
         self._robot_body = m.body("spibot").id
         self._target_body = m.body("target").id
         self._target_geom = m.geom("target").id
@@ -161,8 +164,8 @@ class SimWorld:
         roll, pitch = self.station.drone_rpy(self.data.time)[:2]
         self.data.mocap_quat[self._drone_mocap] = _quat_from_rpy(roll, pitch, 0.0)
 
-    def drone_position(self) -> np.ndarray:
-        offset = self.station.drone_offset(self.data.time)
+    def drone_position(self, t: float | None = None) -> np.ndarray:
+        offset = self.station.drone_offset(self.data.time if t is None else t)
         pos = self.flight.setpoint + offset
         return np.array([pos[0], pos[1], pos[2] + self.ground_z])
 
@@ -195,14 +198,21 @@ class SimWorld:
         m, d = self.model, self.data
         dt = m.opt.timestep
         self._apply_wind()
-        for _ in range(self.n_substeps):
+        # The drone (and the winch site on it) moves smoothly: interpolate its pose over the
+        # substeps, since a 20 ms jump of the wire's end would jerk the stiff tether.
+        start = d.mocap_pos[self._drone_mocap].copy()
+        self.flight.advance(CONTROL_DT_S)
+        t_end = d.time + CONTROL_DT_S
+        end = self.drone_position(t_end)
+        for k in range(self.n_substeps):
             if self.deck is not None:
                 self._write_deck(d.time)
-            self.servos.apply()
+            d.mocap_pos[self._drone_mocap] = start + (end - start) * ((k + 1) / self.n_substeps)
+            if k % self.servo_write_every == 0:
+                self.servos.apply()
             mujoco.mj_step(m, d)
             self.sensors.update(d.time)
             self.winch.update(dt)
-        self.flight.advance(CONTROL_DT_S)
         self._place_drone()
         self.detector.update(d.time, self.perception_truth())
         return float(d.time)
@@ -230,11 +240,15 @@ class SimWorld:
             camera_pos=tuple(float(v) for v in d.mocap_pos[self._drone_mocap]),
             camera_rpy=(float(rpy[0]), float(rpy[1]), 0.0),
             robot=PlanarPose(
-                float(robot[0]), float(robot[1]), self._yaw(self._robot_body),
+                float(robot[0]),
+                float(robot[1]),
+                self._yaw(self._robot_body),
                 float(d.site_xpos[self._anchor_site][2]),
             ),
             target=PlanarPose(
-                float(target[0]), float(target[1]), self._yaw(self._target_body),
+                float(target[0]),
+                float(target[1]),
+                self._yaw(self._target_body),
                 float(target[2] + self._target_half_h),
             ),
             camera_lin_vel=tuple(float(v) for v in self.station.drone_velocity(t)),
@@ -248,7 +262,9 @@ class SimWorld:
 
         rot = rotation_matrix(rpy)
         local = rot.T @ (np.array([x, y, 0.0]) - pos)
-        surface_local = np.array([local[0], local[1], float(self.terrain.height_at(local[0], local[1]))])
+        surface_local = np.array(
+            [local[0], local[1], float(self.terrain.height_at(local[0], local[1]))]
+        )
         return float((pos + rot @ surface_local)[2])
 
     def target_touching_robot(self) -> bool:

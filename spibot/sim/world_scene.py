@@ -20,7 +20,6 @@ from spibot.core.scenarios import EpisodeSpec
 from spibot.core.terrain import Heightfield
 from spibot.sim.scene import SceneOptions, SceneParts, compose_scene_xml
 
-TERRAIN_FILE = "terrain.bin"
 DECK_MOVES = ("pontoon", "SS1", "SS2", "SS3", "SS4")
 
 
@@ -33,6 +32,11 @@ def heightfield_bytes(terrain: Heightfield) -> bytes:
     return struct.pack("<ii", terrain.nrow, terrain.ncol) + data.astype("<f4").tobytes()
 
 
+def terrain_file(spec: EpisodeSpec) -> str:
+    """Per scenario and seed, so several exported scenes can share a folder."""
+    return f"terrain_{spec.scenario}_{spec.seed}.bin"
+
+
 def terrain_parts(spec: EpisodeSpec, terrain: Heightfield) -> SceneParts:
     rx, ry, ez, base = terrain.mujoco_size()
     c = terrain.contact
@@ -41,7 +45,10 @@ def terrain_parts(spec: EpisodeSpec, terrain: Heightfield) -> SceneParts:
     solimp = " ".join(f"{v:g}" for v in c.solimp)
     ground = (
         f'<geom name="terrain" type="hfield" hfield="terrain" pos="0 0 {terrain.base_height:g}" '
-        f'material="terrain" friction="{friction}" solref="{solref}" solimp="{solimp}"/>'
+        f'material="terrain" friction="{friction}" solref="{solref}" solimp="{solimp}" '
+        # contype 0: robot parts and the case's feet (contype 1) touch it; the case shell
+        # (contype 2) does not (see scene._common_parts).
+        'contype="0" conaffinity="1"/>'
     )
     colour = {
         "grass": "0.30 0.50 0.22 1",
@@ -50,7 +57,7 @@ def terrain_parts(spec: EpisodeSpec, terrain: Heightfield) -> SceneParts:
         "ship_deck": "0.45 0.50 0.55 1",
     }.get(terrain.kind, "0.4 0.42 0.45 1")
     assets = [
-        f'<hfield name="terrain" file="{TERRAIN_FILE}" size="{rx:g} {ry:g} {ez:g} {base:g}"/>',
+        f'<hfield name="terrain" file="{terrain_file(spec)}" size="{rx:g} {ry:g} {ez:g} {base:g}"/>',
         f'<material name="terrain" rgba="{colour}" reflectance="0.02"/>',
     ]
     # Water / sand / floor far below the work area: anything leaving the terrain lands there.
@@ -90,3 +97,14 @@ def build_world_xml(spec: EpisodeSpec, terrain: Heightfield, stowed_length_m: fl
 
 def surface_height(terrain: Heightfield, x: float, y: float) -> float:
     return float(np.asarray(terrain.height_at(x, y)))
+
+
+def world_scene_files(scenario: str, seed: int) -> tuple[str, dict[str, bytes]]:
+    """The scene XML of (scenario, seed) and the extra files it needs beside it."""
+    from spibot.core.scenarios import sample_episode
+    from spibot.sim.winch import SimWinchParams
+
+    spec = sample_episode(scenario, seed)  # ConfigError for unknown names
+    terrain = spec.build_terrain()
+    xml = build_world_xml(spec, terrain, SimWinchParams().stowed_length_m)
+    return xml, {terrain_file(spec): heightfield_bytes(terrain)}

@@ -16,6 +16,8 @@ from hw_fakes import FakeDynamixelPort
 from spibot.hardware import mx64_winch as mx
 from spibot.hardware.mx64_winch import Mx64Winch, Mx64WinchConfig, WinchError
 
+R = 0.020  # drum radius, the config default (shared with the drone and sim winch)
+
 
 def make(config: Mx64WinchConfig | None = None, **kw) -> tuple[Mx64Winch, FakeDynamixelPort]:
     port = FakeDynamixelPort(**kw)
@@ -61,9 +63,9 @@ def test_pay_out_sets_profile_velocity_and_far_goal():
     winch, port = make(present_counts=1000)
     winch.connect()
     winch.set_line_speed(0.05)
-    rpm = 0.05 / (2 * math.pi * 0.015) * 60
-    assert port.get(112, 4) == round(rpm / 0.229) == 139
-    assert port.get(116, 4) == 1000 + round(3.5 / (2 * math.pi * 0.015) * 4096)
+    rpm = 0.05 / (2 * math.pi * R) * 60
+    assert port.get(112, 4) == round(rpm / 0.229) == 104
+    assert port.get(116, 4) == 1000 + round(3.5 / (2 * math.pi * R) * 4096)
     # Profile Velocity must land before Goal Position (it takes effect with the goal write).
     assert [a for a, _ in port.writes[-2:]] == [112, 116]
     n = len(port.writes)
@@ -78,7 +80,7 @@ def test_reel_in_goes_to_zero_and_direction_flips():
     winch.set_line_speed(-0.02)
     assert port.get(116, 4) == -50000  # min payout 0 m = the zero taken at start-up
     winch.set_line_speed(0.02)
-    assert port.get(116, 4) == -50000 - round(3.5 / (2 * math.pi * 0.015) * 4096)
+    assert port.get(116, 4) == -50000 - round(3.5 / (2 * math.pi * R) * 4096)
 
 
 def test_speed_is_clipped_to_no_load_speed():
@@ -87,7 +89,7 @@ def test_speed_is_clipped_to_no_load_speed():
     winch.set_line_speed(1.0)
     assert port.get(112, 4) == round(58 / 0.229)
     assert winch.stats.clipped_commands == 1
-    assert mx.max_line_speed_mps(winch.config) == pytest.approx(0.0911, abs=1e-4)
+    assert mx.max_line_speed_mps(winch.config) == pytest.approx(58 / 60 * 2 * math.pi * R, abs=1e-4)
 
 
 def test_zero_speed_holds_the_present_position():
@@ -106,11 +108,11 @@ def test_read_converts_signed_registers():
     port.set(128, 100, 4)
     port.set(126, -300, 2)  # reel-in torque: holding the robot
     r = winch.read()
-    circumference = 2 * math.pi * 0.015
+    circumference = 2 * math.pi * R
     assert r.t == 5.0
     assert r.paid_out_m == pytest.approx(2 * circumference)
     assert r.line_speed_mps == pytest.approx(100 * 0.229 / 60 * circumference)
-    assert r.load_n == pytest.approx(300 * 0.00336 * 1.41 / 0.015)
+    assert r.load_n == pytest.approx(300 * 0.00336 * 1.41 / R)
     port.set(126, 300, 2)  # pay-out torque: a wire cannot push
     assert winch.read().load_n == 0.0
 
@@ -130,11 +132,11 @@ def test_to_signed_and_unit_round_trips():
     assert mx.to_signed(0xFED4, 16) == -300
     units = mx.speed_to_velocity_units(0.08, 0.02)
     assert mx.velocity_units_to_speed(units, 0.02) == pytest.approx(0.08)
-    assert mx.counts_to_line_m(mx.line_m_to_counts(1.7, 0.015), 0.015) == pytest.approx(1.7)
+    assert mx.counts_to_line_m(mx.line_m_to_counts(1.7, R), R) == pytest.approx(1.7)
 
 
 def test_stall_load_matches_the_datasheet_point():
-    # 3.9 A stall current -> 5.5 N.m -> 367 N on a 15 mm drum.
+    # 3.9 A stall current -> 5.5 N.m -> 275 N on the 20 mm drum.
     cfg = Mx64WinchConfig()
     units = -round(3.9 / 0.00336)
     assert mx.current_units_to_load_n(units, cfg) * cfg.drum_radius_m == pytest.approx(

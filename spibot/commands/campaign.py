@@ -1,0 +1,274 @@
+"""`spibot campaign` and `spibot bench`: run a suite with a progress bar, write the results.
+
+campaign writes into --out: summary.json (aggregates; machine timing apart under "timing"),
+missions.jsonl (one row per mission, sorted by planner and seed), summary.md (the tables
+printed on the terminal) and ground_times.png / success.png.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from spibot.config import ConfigError, load_model
+
+
+def _fmt(x: float | None, spec: str = ".1f") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def planner_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the per-planner table (shared by the terminal and summary.md)."""
+    head = [
+        "planner",
+        "n",
+        "success",
+        "95% CI",
+        "ground median s",
+        "ground p90 s",
+        "/oracle median",
+        "retries/mission",
+        "switches/s",
+        "claimed but false",
+        "failures",
+    ]
+    rows = []
+    for name, p in summary["planners"].items():
+        lo, hi = p["success_ci95"]
+        failures = ", ".join(f"{k} x{v}" for k, v in p["failures"].items()) or "-"
+        rows.append(
+            [
+                name,
+                str(p["n"]),
+                f"{p['success_rate']:.0%}",
+                f"{lo:.0%}-{hi:.0%}",
+                _fmt(p["ground_time_s"]["median"]),
+                _fmt(p["ground_time_s"]["p90"]),
+                _fmt(p["oracle"]["median_ratio"], ".2f"),
+                _fmt(p["retries_per_mission"], ".2f"),
+                _fmt(p["action_switches_per_s"], ".2f"),
+                str(p["claimed_vs_true"]["claimed_but_false"]),
+                failures,
+            ]
+        )
+    return head, rows
+
+
+def scenario_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    head = ["planner", "entry", "n", "success", "95% CI", "ground median s"]
+    rows = []
+    for planner, entries in summary["by_scenario"].items():
+        for label, g in entries.items():
+            lo, hi = g["success_ci95"]
+            rows.append(
+                [
+                    planner,
+                    label,
+                    str(g["n"]),
+                    f"{g['success_rate']:.0%}",
+                    f"{lo:.0%}-{hi:.0%}",
+                    _fmt(g["ground_time_s"]["median"]),
+                ]
+            )
+    return head, rows
+
+
+def paired_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    head = [
+        "A vs B",
+        "pairs",
+        "both",
+        "only A",
+        "only B",
+        "neither",
+        "McNemar p",
+        "ground A-B median s",
+        "95% CI (sign test)",
+        "sign p",
+    ]
+    rows = []
+    for pair, d in summary["paired"].items():
+        s, g = d["success"], d["ground_time_diff_s"]
+        ci = g["median_diff_ci95"]
+        rows.append(
+            [
+                pair,
+                str(s["n_pairs"]),
+                str(s["both"]),
+                str(s["only_a"]),
+                str(s["only_b"]),
+                str(s["neither"]),
+                f"{s['mcnemar_p']:.3f}",
+                _fmt(g["median_diff"], "+.2f"),
+                "-" if ci is None else f"[{ci[0]:+.2f}, {ci[1]:+.2f}]",
+                f"{g['sign_test_p']:.3f}",
+            ]
+        )
+    return head, rows
+
+
+def _markdown(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _rich(title: str, head: list[str], rows: list[list[str]]) -> Table:
+    table = Table(title=title, title_justify="left")
+    for h in head:
+        table.add_column(h, overflow="fold")
+    for r in rows:
+        table.add_row(*r)
+    return table
+
+
+def summary_markdown(summary: dict) -> str:
+    t = summary["timing"]
+    parts = [
+        f"# Campaign: suite {summary['suite']}",
+        "",
+        f"{summary['suite_description']}",
+        "",
+        f"n = {summary['n']} missions per planner, seeds {summary['seeds'][0]}-"
+        f"{summary['seeds'][1]}; entries: {', '.join(summary['entries'])}. Success is "
+        "simulation ground truth; ground time is StartMission to grasp confirmed of the "
+        "successful attempt; the oracle is turn + straight walk at the gait's top speeds + "
+        "grasp time from where that attempt started.",
+        "",
+        "## Per planner",
+        "",
+        _markdown(*planner_table(summary)),
+        "",
+        "## Per suite entry",
+        "",
+        _markdown(*scenario_table(summary)),
+    ]
+    if summary["paired"]:
+        parts += [
+            "",
+            "## Paired comparisons (same seeds, same worlds)",
+            "",
+            "Ground-time differences over the seeds both planners solved; negative = A faster.",
+            "",
+            _markdown(*paired_table(summary)),
+        ]
+    parts += [
+        "",
+        f"Timing (this machine, not part of the results): backend {t['backend']}, "
+        f"{t['workers']} workers, {t['campaign_wall_s']} s wall, "
+        f"{t['missions_per_minute']} missions/min, sim real-time factor per core "
+        f"{t['sim_rtf_per_core']}.",
+        "",
+    ]
+    return "\n".join(parts)
+
+
+def write_campaign(summary: dict, rows: list[dict], out: Path) -> list[Path]:
+    from spibot.experiments.campaign_plots import plot_campaign
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    with open(out / "missions.jsonl", "w") as fh:
+        for row in rows:
+            fh.write(json.dumps(row) + "\n")
+    (out / "summary.md").write_text(summary_markdown(summary))
+    plots = plot_campaign(summary, rows, out)
+    return [out / "summary.json", out / "missions.jsonl", out / "summary.md", *plots]
+
+
+def run_campaign_command(
+    suite: str,
+    n: int | None,
+    planner: str,
+    workers: int,
+    backend: str,
+    address: str | None,
+    seed_base: int,
+    out: Path,
+    config_path: Path | None = None,
+    mission_fn: str | None = None,
+    console: Console | None = None,
+) -> dict:
+    """Run a campaign with a progress bar, print the tables, write the files; the summary."""
+    from spibot.experiments.campaign import (
+        REAL_MISSION,
+        CampaignError,
+        load_suite,
+        make_jobs,
+        planners_for,
+        run_campaign,
+    )
+    from spibot.experiments.mission import MissionConfig
+
+    console = console or Console()
+    suite_model = load_suite(suite)
+    base = load_model(MissionConfig, config_path) if config_path is not None else None
+    try:
+        planners = planners_for(planner)
+        n_missions = suite_model.default_n if n is None else n
+        total = len(make_jobs(suite_model, planners, n_missions, seed_base, base))
+    except CampaignError as error:
+        raise ConfigError(str(error)) from None
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("ok {task.fields[ok]}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as progress:
+        task = progress.add_task(
+            f"{suite_model.name} x {'/'.join(planners)} on {backend}[{workers}]",
+            total=total,
+            ok=0,
+        )
+        ok = {"n": 0}
+
+        def on_result(row: dict) -> None:
+            ok["n"] += int(row["success"])
+            progress.update(task, advance=1, ok=ok["n"])
+
+        try:
+            result = run_campaign(
+                suite_model,
+                planners,
+                n_missions,
+                seed_base,
+                backend,
+                workers,
+                address,
+                base,
+                mission_fn or REAL_MISSION,
+                on_result,
+            )
+        except CampaignError as error:
+            raise ConfigError(str(error)) from None
+    summary = result.summary
+    console.print(_rich("Per planner", *planner_table(summary)))
+    console.print(_rich("Per suite entry", *scenario_table(summary)))
+    if summary["paired"]:
+        console.print(_rich("Paired (same seeds), ground A-B over both-solved", *paired_table(summary)))
+    errors = sum(p["errors"] for p in summary["planners"].values())
+    if errors:
+        console.print(f"[red]{errors} missions raised an error; see 'error' in missions.jsonl[/]")
+    paths = write_campaign(summary, result.rows, out)
+    console.print("wrote " + ", ".join(str(p) for p in paths))
+    return summary
+
+
+def run_bench_command(
+    out: Path, rtf_runs: int = 3, throughput_missions: int = 4, console: Console | None = None
+) -> dict:
+    """Measure and print the benchmarks; writes bench.json into out."""
+    from spibot.experiments.bench import run_bench
+
+    console = console or Console()
+    result = run_bench(
+        out, rtf_runs=rtf_runs, throughput_missions=throughput_missions, log=console.print
+    )
+    return result

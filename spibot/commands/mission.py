@@ -1,0 +1,88 @@
+"""`spibot mission` and `spibot demo`: run one retrieval, write report, pictures, log, video."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from spibot.config import load_model
+from spibot.core.scenarios import scenario_params
+from spibot.experiments.mission import MissionConfig, run_mission
+from spibot.experiments.plots import plot_timeline, plot_trajectory
+
+
+def run_mission_command(
+    scenario: str,
+    seed: int,
+    planner: str,
+    out: Path,
+    video: bool = False,
+    config_path: Path | None = None,
+    console: Console | None = None,
+) -> dict:
+    console = console or Console(stderr=True)
+    scenario_params(scenario)  # unknown scenario -> ConfigError before any work
+    config = load_model(MissionConfig, config_path)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    recorder = None
+    if video:
+        from spibot.experiments.video import MissionVideo
+
+        recorder = MissionVideo()
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("sim {task.completed:>5.1f} s"),
+        TextColumn("{task.fields[action]}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=False,
+    ) as progress:
+        task = progress.add_task(
+            f"{scenario} seed {seed} {planner}", total=config.max_sim_time_s, action=""
+        )
+        ticks = {"n": 0}
+
+        def on_tick(t: float, label: str) -> None:
+            ticks["n"] += 1
+            if ticks["n"] % 25 == 0:
+                progress.update(task, completed=t, action=label)
+
+        result = run_mission(
+            scenario,
+            seed,
+            planner,
+            config,
+            log_path=out / "log.mcap",
+            on_tick=on_tick,
+            frame_callback=recorder.capture if recorder else None,
+        )
+        progress.update(task, completed=config.max_sim_time_s, action="done")
+    report = result.report
+    (out / "report.json").write_text(json.dumps(report, indent=1))
+    plot_timeline(report, out / "timeline.png")
+    plot_trajectory(report, out / "trajectory.png")
+    if recorder is not None:
+        recorder.save(out / "mission.mp4")
+    verdict = (
+        "[green]success[/]" if report["success"] else f"[red]failed[/] ({report['failure_reason']})"
+    )
+    console.print(
+        f"{scenario} seed {seed} [{planner}]: {verdict}; claimed {report['claimed_success']}; "
+        f"attempts {report['attempts']}; ground time {report['ground_time_s']} s; "
+        f"mission time {report['mission_time_s']} s"
+    )
+    console.print(
+        f"wrote {out}/report.json, timeline.png, trajectory.png, log.mcap"
+        + (", mission.mp4" if video else "")
+    )
+    return report
+
+
+def run_demo(out: Path, seed: int = 1) -> dict:
+    """The main job: one mission on the pontoon, with everything a user wants to look at."""
+    return run_mission_command("pontoon", seed, "affordance", out)

@@ -1,0 +1,602 @@
+"""Campaigns: many randomized missions per planner, on a process pool or a Ray cluster.
+
+Three parts, in this order:
+- suites: YAML files of weighted conditions (scenario, sea state, overrides of the
+  MissionConfig, of the scenario's parameters and of its perception model), shipped in
+  spibot/experiments/suites/ or given by path; validated whole before any mission runs;
+- running: mission i of every planner uses seed seed_base + i and entry `assignment(n)[i]`
+  (a smooth weighted round-robin: a fixed sequence depending only on the weights), so planners
+  meet identical worlds. Each job returns a compact row (no trajectory) computed in the worker,
+  including the oracle bound. Rows are sorted by (planner, seed): the numbers do not depend on
+  the worker count or the backend;
+- aggregation: per-planner success with Wilson CIs, ground-time quantiles, retries, action
+  switching, failure reasons, oracle ratios, claimed-vs-true counts, per-entry breakdowns and
+  paired planner comparisons on shared seeds. Wall/CPU time is kept apart under "timing".
+
+The mission function is injectable (a "module:function" reference resolved in the worker, so
+it pickles for spawn/forkserver and Ray alike): fn(scenario, seed, planner, config, spec) ->
+report dict with the keys of spibot.experiments.mission's report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import itertools
+import multiprocessing
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from spibot.config import ConfigError, format_validation_error, load_model
+from spibot.core.perception import PerceptionParams
+from spibot.core.scenarios import EpisodeSpec, ScenarioParams, sample_episode, scenario_params
+from spibot.experiments import stats
+from spibot.experiments.mission import MissionConfig
+from spibot.experiments.oracle import mission_oracle
+
+SUITES_DIR = Path(__file__).with_name("suites")
+PLANNERS: tuple[str, ...] = ("affordance", "fsm", "bt")
+REAL_MISSION = "spibot.experiments.campaign:simulate_mission"
+# Row fields that measure the machine, not the mission: excluded from every aggregate.
+TIMING_FIELDS: tuple[str, ...] = ("wall_time_s", "cpu_time_s", "worker")
+
+
+class CampaignError(RuntimeError):
+    """A campaign cannot run as asked (missing backend, bad arguments)."""
+
+
+# --- suites -------------------------------------------------------------------------------
+
+
+def deep_merge(base: dict, override: dict) -> dict:
+    """A copy of `base` with `override` merged in, nested dicts merged key by key."""
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _inner_error(error: ValidationError, prefix: str) -> str:
+    parts = []
+    for item in error.errors():
+        loc = ".".join(str(p) for p in item["loc"])
+        parts.append(f"{prefix}.{loc}: {item['msg']}" if loc else f"{prefix}: {item['msg']}")
+    return "; ".join(parts)
+
+
+class SuiteEntry(BaseModel):
+    """One condition of a suite."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    scenario: str = Field(description="Scenario name (spibot.core.scenarios.SCENARIO_NAMES).")
+    sea_state: Literal["SS2", "SS3", "SS4"] | None = Field(
+        None, description="Sea state of ship_deck (WMO SS2-SS4)."
+    )
+    terrain_kind: Literal["grass", "coastal_mats"] | None = Field(
+        None, description="Ground of uneven_landing."
+    )
+    label: str | None = Field(None, description="Name in tables; default scenario[/sea state].")
+    weight: float = Field(1.0, gt=0, description="Relative share of the campaign's missions.")
+    config: MissionConfig = Field(
+        default_factory=MissionConfig,
+        description="MissionConfig overrides (only the fields written are applied).",
+    )
+    scenario_overrides: dict[str, Any] = Field(
+        default_factory=dict,
+        description="ScenarioParams fields to change, e.g. wind_speed_mps, perception_preset.",
+    )
+    perception: PerceptionParams | None = Field(
+        None, description="PerceptionParams fields to change on top of the scenario's preset."
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> SuiteEntry:
+        self.scenario_params()  # a bad name or override fails here, naming the field
+        return self
+
+    @property
+    def name(self) -> str:
+        if self.label:
+            return self.label
+        return f"{self.scenario}/{self.sea_state}" if self.sea_state else self.scenario
+
+    def scenario_params(self) -> ScenarioParams:
+        try:
+            base = scenario_params(self.scenario, self.sea_state, self.terrain_kind)
+        except ConfigError as error:
+            raise ValueError(str(error)) from None
+        if not self.scenario_overrides:
+            return base
+        if "name" in self.scenario_overrides:
+            raise ValueError("scenario_overrides.name: the name is set by `scenario`")
+        merged = deep_merge(base.model_dump(), self.scenario_overrides)
+        try:
+            return ScenarioParams.model_validate(merged)
+        except ValidationError as error:
+            raise ValueError(_inner_error(error, "scenario_overrides")) from None
+
+    def perception_overrides(self) -> dict:
+        return {} if self.perception is None else self.perception.model_dump(exclude_unset=True)
+
+
+class Suite(BaseModel):
+    """A named list of weighted conditions."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(description="Suite name (tables, summary.json).")
+    description: str = Field("", description="What the suite is for.")
+    default_n: int = Field(10, ge=1, description="Missions per planner when --n is not given.")
+    config: MissionConfig = Field(
+        default_factory=MissionConfig,
+        description="MissionConfig overrides for every entry (entries override these).",
+    )
+    entries: list[SuiteEntry] = Field(min_length=1, description="The conditions.")
+
+    def assignment(self, n: int) -> list[int]:
+        """Entry index of missions 0..n-1 (a prefix of one fixed sequence)."""
+        return entry_sequence([e.weight for e in self.entries], n)
+
+    def mission_config(self, entry: int, base: MissionConfig | None = None) -> MissionConfig:
+        """base (the user's --config) < the suite's config < the entry's config."""
+        data = (base or MissionConfig()).model_dump()
+        data = deep_merge(data, self.config.model_dump(exclude_unset=True))
+        data = deep_merge(data, self.entries[entry].config.model_dump(exclude_unset=True))
+        try:
+            return MissionConfig.model_validate(data)
+        except ValidationError as error:
+            raise ConfigError(
+                format_validation_error(error, f"suite {self.name} entries.{entry}.config")
+            ) from None
+
+
+def entry_sequence(weights: list[float], n: int) -> list[int]:
+    """Smooth weighted round-robin: every prefix is within one mission of the exact shares.
+
+    Exact rational arithmetic, ties to the lowest index: the same weights give the same
+    sequence on every machine.
+    """
+    w = [Fraction(x) for x in weights]
+    total = sum(w)
+    current = [Fraction(0)] * len(w)
+    out: list[int] = []
+    for _ in range(n):
+        current = [c + wi for c, wi in zip(current, w, strict=True)]
+        pick = max(range(len(w)), key=lambda j: (current[j], -j))
+        current[pick] -= total
+        out.append(pick)
+    return out
+
+
+def episode_for(entry: SuiteEntry, seed: int) -> EpisodeSpec:
+    """The episode of `seed` under this entry's scenario and perception overrides."""
+    spec = sample_episode(entry.scenario_params(), seed)
+    overrides = entry.perception_overrides()
+    if overrides:
+        perception = PerceptionParams.model_validate(spec.perception.model_dump() | overrides)
+        spec = dataclasses.replace(spec, perception=perception)
+    return spec
+
+
+def builtin_suites() -> list[str]:
+    """Names of the suites shipped with the package."""
+    return sorted(p.stem for p in SUITES_DIR.glob("*.yaml"))
+
+
+def load_suite(name_or_path: str | Path) -> Suite:
+    """A shipped suite by name (smoke, paper, hard) or a suite YAML file by path."""
+    text = str(name_or_path)
+    path = Path(text)
+    if not (text.endswith((".yaml", ".yml")) or path.exists()):
+        path = SUITES_DIR / f"{text}.yaml"
+        if not path.exists():
+            raise ConfigError(
+                f"unknown suite {text!r}: not a file, and not one of {', '.join(builtin_suites())}"
+            )
+    return load_model(Suite, path)
+
+
+# --- jobs ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MissionJob:
+    """One mission of a campaign: everything a worker needs, picklable."""
+
+    planner: str
+    seed: int
+    index: int
+    entry_index: int
+    entry: SuiteEntry
+    config: MissionConfig
+    mission_fn: str = REAL_MISSION
+
+
+def simulate_mission(
+    scenario: str, seed: int, planner: str, config: MissionConfig, spec: EpisodeSpec
+) -> dict:
+    """The real thing: one full MuJoCo mission (spibot.experiments.mission.run_mission)."""
+    from spibot.experiments.mission import run_mission
+
+    return run_mission(scenario, seed, planner, config, spec=spec).report
+
+
+def resolve(ref: str) -> Callable[..., dict]:
+    """'package.module:function' -> the function."""
+    module, _, name = ref.partition(":")
+    if not name:
+        raise CampaignError(f"mission function reference must be 'module:function', not {ref!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def _round(x: Any, nd: int = 4) -> Any:
+    return None if x is None else round(float(x), nd)
+
+
+def mission_row(report: dict, job: MissionJob) -> dict:
+    """The compact per-mission row of a report (what missions.jsonl holds)."""
+    oracle = mission_oracle(report, job.config.runtime.behaviours)
+    ground = report.get("ground_time_s")
+    success = bool(report.get("success"))
+    ratio = None
+    if success and ground is not None and oracle is not None and oracle.total_s > 0:
+        ratio = ground / oracle.total_s
+    return {
+        "planner": job.planner,
+        "seed": job.seed,
+        "index": job.index,
+        "entry": job.entry_index,
+        "entry_label": job.entry.name,
+        "scenario": report.get("scenario", job.entry.scenario),
+        "sea_state": (report.get("episode") or {}).get("sea_state", job.entry.sea_state),
+        "success": success,
+        "claimed_success": bool(report.get("claimed_success")),
+        "attempts": int(report.get("attempts") or 0),
+        "retries": int(report.get("retries") or 0),
+        "ground_time_s": _round(ground) if success else None,
+        "mission_time_s": _round(report.get("mission_time_s")),
+        "failure_reason": None if success else (report.get("failure_reason") or "unknown"),
+        "action_switches": int(report.get("action_switches") or 0),
+        "action_switches_per_s": _round(report.get("action_switches_per_s")),
+        "ground_phase_s": _round(report.get("ground_phase_s")),
+        "sim_time_s": _round(report.get("sim_time_s")),
+        "oracle": None if oracle is None else oracle.to_dict(),
+        "oracle_ratio": _round(ratio),
+        "error": None,
+    }
+
+
+def run_job(job: MissionJob) -> dict:
+    """Run one job where this is called (a worker); a crashing mission becomes a failed row."""
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        spec = episode_for(job.entry, job.seed)
+        report = resolve(job.mission_fn)(spec.scenario, job.seed, job.planner, job.config, spec)
+        row = mission_row(report, job)
+    except Exception as error:  # noqa: BLE001 - one broken mission must not sink a campaign
+        message = f"{type(error).__name__}: {error}"
+        row = {
+            "planner": job.planner,
+            "seed": job.seed,
+            "index": job.index,
+            "entry": job.entry_index,
+            "entry_label": job.entry.name,
+            "scenario": job.entry.scenario,
+            "sea_state": job.entry.sea_state,
+            "success": False,
+            "claimed_success": False,
+            "attempts": 0,
+            "retries": 0,
+            "ground_time_s": None,
+            "mission_time_s": None,
+            "failure_reason": "error",
+            "action_switches": 0,
+            "action_switches_per_s": None,
+            "ground_phase_s": None,
+            "sim_time_s": None,
+            "oracle": None,
+            "oracle_ratio": None,
+            "error": message[:500],
+        }
+    row["wall_time_s"] = round(time.perf_counter() - wall0, 3)
+    row["cpu_time_s"] = round(time.process_time() - cpu0, 3)
+    row["worker"] = os.getpid()
+    return row
+
+
+def make_jobs(
+    suite: Suite,
+    planners: Iterable[str],
+    n: int,
+    seed_base: int = 0,
+    base_config: MissionConfig | None = None,
+    mission_fn: str = REAL_MISSION,
+) -> list[MissionJob]:
+    """The jobs of a campaign: mission i of every planner uses seed seed_base + i."""
+    if n < 1:
+        raise CampaignError(f"--n must be >= 1, not {n}")
+    if seed_base < 0:
+        raise CampaignError(f"--seed-base must be >= 0, not {seed_base}")
+    planners = list(planners)
+    for name in planners:
+        if name not in PLANNERS:
+            raise CampaignError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}, all")
+    configs = {j: suite.mission_config(j, base_config) for j in range(len(suite.entries))}
+    assignment = suite.assignment(n)
+    return [
+        MissionJob(p, seed_base + i, i, e, suite.entries[e], configs[e], mission_fn)
+        for p in planners
+        for i, e in enumerate(assignment)
+    ]
+
+
+def planners_for(name: str) -> list[str]:
+    """`all` -> the three planners; a single name -> [name]."""
+    if name == "all":
+        return list(PLANNERS)
+    if name not in PLANNERS:
+        raise CampaignError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}, all")
+    return [name]
+
+
+# --- backends -----------------------------------------------------------------------------
+
+
+def _warm_worker() -> None:
+    # Import the stack once per worker process so the first job does not pay for it.
+    importlib.import_module("spibot.experiments.mission")
+
+
+def _mp_context() -> multiprocessing.context.BaseContext:
+    # Never plain fork: the parent may hold MuJoCo/OpenGL state and threads (rich, Ray).
+    # forkserver forks workers from a clean server that has imported the stack once.
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["spibot.experiments.mission"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+def _run_local(jobs: list[MissionJob], workers: int, on_result: Callable | None) -> list[dict]:
+    rows: list[dict] = []
+    if workers == 1:
+        for job in jobs:
+            rows.append(run_job(job))
+            if on_result is not None:
+                on_result(rows[-1])
+        return rows
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=_mp_context(), initializer=_warm_worker
+    ) as pool:
+        futures = [pool.submit(run_job, job) for job in jobs]
+        for fut in as_completed(futures):
+            rows.append(fut.result())
+            if on_result is not None:
+                on_result(rows[-1])
+    return rows
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise CampaignError(
+            "--backend ray needs Ray: pip install 'spibot[ray]' (or pip install ray)"
+        ) from None
+    return ray
+
+
+def _run_ray(
+    jobs: list[MissionJob], workers: int, address: str | None, on_result: Callable | None
+) -> list[dict]:
+    ray = _import_ray()
+    started = False
+    if not ray.is_initialized():
+        # Workers import the mission function by name: give them the driver's import path
+        # (a local instance shares this machine's files; a cluster needs spibot installed).
+        env = {"env_vars": {"PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}}
+        kwargs: dict[str, Any] = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "runtime_env": env,
+        }
+        if address is None:
+            ray.init(address=None, num_cpus=workers, **kwargs)
+        else:
+            ray.init(address=address, **kwargs)
+        started = True
+    rows: list[dict] = []
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(run_job)
+        pending = [remote.remote(job) for job in jobs]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                rows.append(ray.get(ref))
+                if on_result is not None:
+                    on_result(rows[-1])
+    finally:
+        if started:
+            ray.shutdown()
+    return rows
+
+
+def run_jobs(
+    jobs: list[MissionJob],
+    backend: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    on_result: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Run jobs on a backend; rows come back sorted by (planner, seed)."""
+    if workers < 1:
+        raise CampaignError(f"--workers must be >= 1, not {workers}")
+    if backend == "local":
+        if address is not None:
+            raise CampaignError("--address applies to --backend ray only")
+        rows = _run_local(jobs, workers, on_result)
+    elif backend == "ray":
+        rows = _run_ray(jobs, workers, address, on_result)
+    else:
+        raise CampaignError(f"--backend must be local or ray, not {backend!r}")
+    return sorted(rows, key=lambda r: (r["planner"], r["seed"]))
+
+
+# --- aggregation --------------------------------------------------------------------------
+
+
+def _mean(values: list[float]) -> float | None:
+    return sum(values) / len(values) if values else None
+
+
+def _group_stats(rows: list[dict]) -> dict:
+    n = len(rows)
+    k = sum(r["success"] for r in rows)
+    lo, hi = stats.wilson_ci(k, n)
+    ground = [r["ground_time_s"] for r in rows if r["success"] and r["ground_time_s"] is not None]
+    g = stats.describe(ground)
+    switches = [r["action_switches_per_s"] for r in rows if r["action_switches_per_s"] is not None]
+    return {
+        "n": n,
+        "successes": k,
+        "success_rate": k / n if n else None,
+        "success_ci95": [lo, hi],
+        "ground_time_s": {"median": g["median"], "p90": g["p90"], "mean": g["mean"], "n": g["n"]},
+    } | {"_switches": switches}
+
+
+def _planner_stats(rows: list[dict]) -> dict:
+    out = _group_stats(rows)
+    switches = out.pop("_switches")
+    ratios = [r["oracle_ratio"] for r in rows if r["oracle_ratio"] is not None]
+    oracle_s = [r["oracle"]["oracle_s"] for r in rows if r["oracle"] is not None]
+    confusion = {
+        "claimed_and_true": sum(r["claimed_success"] and r["success"] for r in rows),
+        "claimed_but_false": sum(r["claimed_success"] and not r["success"] for r in rows),
+        "true_but_unclaimed": sum(r["success"] and not r["claimed_success"] for r in rows),
+        "neither": sum(not r["claimed_success"] and not r["success"] for r in rows),
+    }
+    failures = Counter(r["failure_reason"] for r in rows if not r["success"])
+    return out | {
+        "retries_per_mission": _mean([r["retries"] for r in rows]),
+        "action_switches_per_s": _mean(switches),
+        "action_switches_per_s_p90": stats.quantile(switches, 0.9),
+        "failures": dict(sorted(failures.items())),
+        "errors": sum(r["error"] is not None for r in rows),
+        "oracle": {
+            "median_ratio": stats.quantile(ratios, 0.5),
+            "p90_ratio": stats.quantile(ratios, 0.9),
+            "median_oracle_s": stats.quantile(oracle_s, 0.5),
+            "n": len(ratios),
+        },
+        "claimed_vs_true": confusion,
+    }
+
+
+def _paired(rows_a: list[dict], rows_b: list[dict]) -> dict:
+    by_seed_b = {r["seed"]: r for r in rows_b}
+    pairs = [(a, by_seed_b[a["seed"]]) for a in rows_a if a["seed"] in by_seed_b]
+    success = stats.paired_success(
+        [a["success"] for a, _ in pairs], [b["success"] for _, b in pairs]
+    )
+    both = [(a, b) for a, b in pairs if a["success"] and b["success"]]
+    ground = stats.paired_difference(
+        [a["ground_time_s"] for a, _ in both], [b["ground_time_s"] for _, b in both]
+    )
+    return {"success": success, "ground_time_diff_s": ground}
+
+
+def aggregate(rows: list[dict]) -> dict:
+    """The deterministic part of summary.json from mission rows (any order)."""
+    rows = sorted(rows, key=lambda r: (r["planner"], r["seed"]))
+    planners = sorted({r["planner"] for r in rows}, key=lambda p: (PLANNERS + (p,)).index(p))
+    per = {p: [r for r in rows if r["planner"] == p] for p in planners}
+    by_entry: dict[str, dict] = {}
+    for p in planners:
+        labels = sorted({r["entry_label"] for r in per[p]})
+        by_entry[p] = {}
+        for label in labels:
+            group = _group_stats([r for r in per[p] if r["entry_label"] == label])
+            group.pop("_switches")
+            by_entry[p][label] = group
+    paired = {
+        f"{a} vs {b}": _paired(per[a], per[b]) for a, b in itertools.combinations(planners, 2)
+    }
+    return {
+        "planners": {p: _planner_stats(per[p]) for p in planners},
+        "by_scenario": by_entry,
+        "paired": paired,
+    }
+
+
+def timing(rows: list[dict], wall_s: float, backend: str, workers: int) -> dict:
+    """Machine-dependent figures, kept apart from the results."""
+    per: dict[str, dict] = {}
+    for p in sorted({r["planner"] for r in rows}):
+        group = [r for r in rows if r["planner"] == p]
+        per[p] = {
+            "wall_time_s_sum": round(sum(r["wall_time_s"] for r in group), 3),
+            "cpu_time_s_sum": round(sum(r["cpu_time_s"] for r in group), 3),
+        }
+    sim = sum(r["sim_time_s"] or 0.0 for r in rows)
+    cpu = sum(r["cpu_time_s"] for r in rows)
+    return {
+        "backend": backend,
+        "workers": workers,
+        "campaign_wall_s": round(wall_s, 3),
+        "missions_per_minute": round(60.0 * len(rows) / wall_s, 3) if wall_s > 0 else None,
+        "sim_rtf_per_core": round(sim / cpu, 3) if cpu > 0 else None,
+        "worker_processes": len({r["worker"] for r in rows}),
+        "per_planner": per,
+    }
+
+
+@dataclass
+class CampaignResult:
+    summary: dict
+    rows: list[dict]
+
+
+def run_campaign(
+    suite: Suite,
+    planners: Iterable[str],
+    n: int | None = None,
+    seed_base: int = 0,
+    backend: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    base_config: MissionConfig | None = None,
+    mission_fn: str = REAL_MISSION,
+    on_result: Callable[[dict], None] | None = None,
+) -> CampaignResult:
+    """Run a campaign and aggregate it (no files written: see write_campaign)."""
+    n = suite.default_n if n is None else n
+    jobs = make_jobs(suite, planners, n, seed_base, base_config, mission_fn)
+    wall0 = time.perf_counter()
+    rows = run_jobs(jobs, backend, workers, address, on_result)
+    wall = time.perf_counter() - wall0
+    summary = {
+        "suite": suite.name,
+        "suite_description": suite.description,
+        "entries": [e.name for e in suite.entries],
+        "n": n,
+        "seed_base": seed_base,
+        "seeds": [seed_base, seed_base + n - 1],
+        "mission_fn": mission_fn,
+    } | aggregate(rows)
+    summary["timing"] = timing(rows, wall, backend, workers)
+    return CampaignResult(summary, rows)
