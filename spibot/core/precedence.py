@@ -7,7 +7,7 @@ The specification (mission started; clauses in order, the first that matches app
 2. not landed (s_l = 0)                                -> stabilizing  (any o, theta, d)
 3. landed and over the target (s_o = 1)                -> grasping     (any theta, d)
 4. landed, badly aligned: s_a <= 0.5, or a straight walk would miss the case
-   (theta * d >= 86 mm, half its 172 mm side)          -> aligning
+   (theta * d >= 0.2 m: steering while walking would not take it out) -> aligning
 5. landed, aligned (s_a >= 0.9) and near: s_d >= 0.9, or d <= T_d (the forward approach
    holds all the way to the target, also while the drone cannot see it)
                                                        -> forward_approaching
@@ -40,9 +40,13 @@ class PrecedenceSpec:
     badly_aligned_s_a: float = 0.5
     near_s_d: float = 0.9  # reference/simulation.md: don't-care band 0.5 < s_d < 0.9
     far_s_d: float = 0.5
-    # Half the Pelican case's shorter side (172 mm, paper): a straight walk whose lateral miss
-    # theta*d stays below it passes the robot's centre line over the case.
-    footprint_half_width_m: float = 0.086
+    # Lateral miss theta*d beyond which turning in place beats steering while walking. The
+    # approaching behaviour corrects its heading as it walks (P control, up to the gait's
+    # ~1 rad/s), so a miss of 0.2 m (~11 deg at 1 m) is taken out within the first ~0.2 m of
+    # walking. The first version used half the case's short side (86 mm) for a walk with no
+    # steering: that left an approach band of ~1.5 deg at 1 m, below the drone's ~1.4 deg
+    # bearing noise, and the robot stalled turning by fractions of a degree on grass.
+    badly_aligned_miss_m: float = 0.2
     start_far_m: float = 0.9  # robot set down ~1 m from the target (paper)
     forward_until_target: bool = True  # forward approach persists for d <= T_d (occlusion)
     max_distance_m: float = 2.0  # the grid's (and sweep's) distance range
@@ -117,7 +121,7 @@ def make_grid(
     miss_edges = [
         math.atanh(1.0 - spec.aligned_s_a) / k_a,
         math.atanh(1.0 - spec.badly_aligned_s_a) / k_a,
-        spec.footprint_half_width_m,
+        spec.badly_aligned_miss_m,
     ]
     theta1 = np.linspace(0.0, math.pi, n_theta)
     th_parts, d_parts = [], []
@@ -145,7 +149,7 @@ def required_actions(grid: StateGrid, shape: Shape, spec: PrecedenceSpec = SPEC)
     ground = (grid.unstable == 0) & (grid.landed == 1) & (grid.over == 0)
     aligned = grid.s_a >= spec.aligned_s_a
     badly = (grid.s_a <= spec.badly_aligned_s_a) | (
-        grid.theta * grid.d >= spec.footprint_half_width_m
+        grid.theta * grid.d >= spec.badly_aligned_miss_m
     )
     # The physical clauses win over the s-space ones where they overlap, so a shape that puts
     # s_d >= 0.9 beyond 0.9 m (or s_d <= 0.5 inside T_d) makes the spec contradict itself in
@@ -316,7 +320,7 @@ def interpretation(params: SelectionParams, spec: PrecedenceSpec = SPEC) -> dict
     return {
         "aligned_lateral_miss_max_m": lateral_miss_at_s_a(spec.aligned_s_a, params),
         "badly_aligned_lateral_miss_min_m": min(
-            lateral_miss_at_s_a(spec.badly_aligned_s_a, params), spec.footprint_half_width_m
+            lateral_miss_at_s_a(spec.badly_aligned_s_a, params), spec.badly_aligned_miss_m
         ),
         "near_offset_max_m": offset_at_s_d(spec.near_s_d, params),
         "far_offset_min_m": offset_at_s_d(spec.far_s_d, params),
@@ -363,15 +367,17 @@ def derive_defaults(spec: PrecedenceSpec = SPEC) -> dict[str, object]:
     C_a only demands a finer alignment). Stage 3: the LP on a finer grid gives g.
     """
     d_m = 2.0
+    # C_a scales inversely with the miss that counts as badly aligned (86 mm -> C_a ~12.8).
+    scale = 0.086 / spec.badly_aligned_miss_m
     stage1 = scan_shapes(
-        [20.0],
+        [round(20.0 * scale, 2)],
         [0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 1.0],
         [0.25, 0.3, 0.35, 0.4, 0.45, 0.5],
         d_m,
         spec,
     )
     best1 = max(stage1, key=lambda r: (round(r.margin, 4), r.T_d_m))
-    c_a_values = [round(10.0 + 0.2 * i, 1) for i in range(31)]
+    c_a_values = [round((10.0 + 0.2 * i) * scale, 2) for i in range(31)]
     stage2 = scan_shapes(c_a_values, [best1.C_d], [best1.T_d_m], d_m, spec)
     top = max(r.margin for r in stage2)
     best2 = min((r for r in stage2 if r.margin >= top - 1e-4), key=lambda r: r.C_a)

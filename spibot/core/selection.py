@@ -49,7 +49,7 @@ TIE_BREAK_ORDER: tuple[Action, ...] = (
 TIE_EPS = 1e-12
 
 # Defaults derived by `spibot.core.precedence.derive_defaults()` (see docs/params/selection.md).
-DEFAULT_C_A = 12.8
+DEFAULT_C_A = 5.5
 DEFAULT_C_D = 0.5
 DEFAULT_T_D_M = 0.25
 DEFAULT_D_M = 2.0
@@ -78,8 +78,8 @@ class SelectionParams(BaseModel):
         DEFAULT_C_A,
         gt=0,
         description="Alignment gain in s_a = 1 - tanh(C_a theta d / D). Chosen so s_a = 0.5 "
-        "(edge of 'badly aligned') is a lateral miss theta*d of 86 mm, half the case's 172 mm "
-        "side (precedence scan).",
+        "(edge of 'badly aligned') is a lateral miss theta*d of 0.2 m, beyond which turning "
+        "in place beats steering while walking (precedence scan; docs/selection.md).",
     )
     C_d: float = Field(
         DEFAULT_C_D,

@@ -29,6 +29,12 @@ class BehaviourParams(BaseModel):
     turn_gain_per_s: float = Field(
         2.0, gt=0, description="Yaw-rate command per rad of heading error (P control, est.)."
     )
+    min_turn_rate_radps: float = Field(
+        0.25,
+        ge=0,
+        description="Aligning never commands a slower turn: tiny strides only flex the feet "
+        "on soft ground (grass) and the robot stalls a few degrees off (seen in simulation).",
+    )
     approach_heading_slowdown_rad: float = Field(
         0.6,
         gt=0,
@@ -123,7 +129,9 @@ class Behaviours:
             # retry, so the robot lands well on the next attempt.
             return BehaviourCommand(self.posture(Posture.STABILIZING), self.p.posture_move_time_s)
         if action == Action.ALIGNING:
-            return self._walk(0.0, self._turn_command(state.heading_error_rad))
+            omega = self._turn_command(state.heading_error_rad)
+            omega = math.copysign(max(abs(omega), self.p.min_turn_rate_radps), omega)
+            return self._walk(0.0, omega)
         if action == Action.APPROACHING:
             return self._walk(
                 self._approach_speed(state), self._turn_command(state.heading_error_rad)

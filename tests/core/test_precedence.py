@@ -90,15 +90,15 @@ def test_specification_regions_are_nonempty_and_disjoint_by_construction():
 
 def test_physical_meaning_of_the_thresholds():
     phys = interpretation(P)
-    assert phys["badly_aligned_lateral_miss_min_m"] <= SPEC.footprint_half_width_m
+    assert phys["badly_aligned_lateral_miss_min_m"] <= SPEC.badly_aligned_miss_m
     assert phys["aligned_lateral_miss_max_m"] < phys["badly_aligned_lateral_miss_min_m"]
     assert phys["far_from_m"] <= 1.0  # a robot set down ~1 m away is 'far'
 
 
 def test_scan_properties_smaller_c_a_and_larger_t_d_lose_margin():
     base = solve_max_margin(Shape.of(P), n_theta=25, n_d=41).margin
-    # below C_a ~ 12.78 the 86 mm straight-walk clause bites inside 0.5 < s_a
-    assert solve_max_margin(Shape(10.0, P.C_d, P.T_d_m, P.D_m), n_theta=25).margin < base - 0.005
+    # below the committed C_a the 0.2 m badly-aligned clause bites inside 0.5 < s_a
+    assert solve_max_margin(Shape(4.3, P.C_d, P.T_d_m, P.D_m), n_theta=25).margin < base - 0.005
     # T_d = 0.5 with the forward approach held to the target and approach from 0.9 m: no g
     assert solve_max_margin(Shape(P.C_a, P.C_d, 0.5, P.D_m), n_theta=25).margin <= 1e-9
 

@@ -159,7 +159,7 @@ def test_tie_within_1e12_aligning_vs_grasping_goes_to_aligning():
 
 def test_hysteresis_is_off_by_default_and_favours_previous_when_on():
     # theta where aligning barely wins at 1 m (just past the switch point)
-    state = ms(theta=math.radians(1.6), d=1.0)
+    state = ms(theta=math.radians(1.6 * 12.8 / 5.5), d=1.0)
     assert SEL.select(state, previous=Action.APPROACHING)[0] == Action.ALIGNING
     assert "hysteresis_bonus_for" not in SEL.select(state, previous=Action.APPROACHING)[1]
     sel = Selector(SelectionParams(hysteresis=0.02))
@@ -213,7 +213,7 @@ def test_missing_g_entry_message_lists_it():
 
 K_A = P.C_a / P.D_m
 ALIGNED_MISS = math.atanh(1 - SPEC.aligned_s_a) / K_A  # theta*d at s_a = 0.9
-BAD_MISS = min(math.atanh(1 - SPEC.badly_aligned_s_a) / K_A, SPEC.footprint_half_width_m)
+BAD_MISS = min(math.atanh(1 - SPEC.badly_aligned_s_a) / K_A, SPEC.badly_aligned_miss_m)
 NEAR_OFF = math.atanh(1 - SPEC.near_s_d) / P.C_d
 angles = st.floats(-math.pi, math.pi)
 dists = st.floats(0.0, 2.0)
@@ -267,8 +267,8 @@ def test_aligned_and_far_gives_approaching(d, frac_miss):
 
 
 def test_spec_thresholds_in_physical_units():
-    # badly aligned edge = a straight walk missing the 172 mm case side by half its width
-    assert BAD_MISS <= 0.086 + 1e-9
+    # badly aligned edge = a lateral miss that steering while walking no longer takes out
+    assert BAD_MISS <= 0.2 + 1e-9
     # the robot set down ~1 m away starts far; the forward approach holds down to d = 0
     assert SEL.select(ms(d=1.0))[0] == Action.APPROACHING
     assert SEL.select(ms(d=0.0))[0] == Action.FORWARD_APPROACHING
