@@ -157,10 +157,58 @@ def demo(
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("runs/demo"),
     seed: Annotated[int, typer.Option(help="Seed.")] = 1,
 ) -> None:
-    """The main job (until the mission simulation lands: the selection sweep)."""
-    from spibot.commands.select import run_sweep
+    """The main job: one full retrieval mission on the pontoon, with report, pictures and log."""
+    from spibot.commands.mission import run_demo
 
-    run_sweep(out_dir=out, config_path=None)
+    run_demo(out=out, seed=seed)
+
+
+@app.command()
+def campaign(
+    suite: Annotated[str, typer.Option(help="smoke | paper | hard | path/to/suite.yaml")] = "smoke",
+    n: Annotated[
+        int | None, typer.Option("--n", help="Missions per planner (default: the suite's).")
+    ] = None,
+    planner: Annotated[str, typer.Option(help="affordance | fsm | bt | all")] = "affordance",
+    workers: Annotated[int, typer.Option(help="Parallel workers (processes or Ray tasks).")] = 1,
+    backend: Annotated[str, typer.Option(help="local (process pool) | ray")] = "local",
+    address: Annotated[
+        str | None, typer.Option(help="Ray cluster address (default: start a local instance).")
+    ] = None,
+    seed_base: Annotated[int, typer.Option("--seed-base", help="Mission i uses seed S + i.")] = 0,
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("runs/campaign"),
+    config: ConfigOpt = None,
+) -> None:
+    """Run N randomized missions per planner; write summary.json, summary.md and plots."""
+    from spibot.commands.campaign import run_campaign_command
+
+    _check_planner(planner, allow_all=True)
+    if backend not in ("local", "ray"):
+        _fail(f"--backend must be local or ray, not {backend!r}")
+    if workers < 1:
+        _fail("--workers must be at least 1")
+    if n is not None and n < 1:
+        _fail("--n must be at least 1")
+    try:
+        run_campaign_command(
+            suite, n, planner, workers, backend, address, seed_base, out, config_path=config
+        )
+    except ConfigError as error:
+        _fail(str(error))
+
+
+@app.command()
+def bench(
+    out: Annotated[Path, typer.Option(help="Directory for bench.json.")] = Path("runs/bench"),
+    rtf_runs: Annotated[int, typer.Option("--rtf-runs", help="Missions for the RTF median.")] = 3,
+    throughput_missions: Annotated[
+        int, typer.Option("--throughput-missions", help="Missions per worker count.")
+    ] = 6,
+) -> None:
+    """Measure sim real-time factor, missions per minute, control tick and selection latency."""
+    from spibot.commands.campaign import run_bench_command
+
+    run_bench_command(out, rtf_runs=rtf_runs, throughput_missions=throughput_missions)
 
 
 def main() -> None:

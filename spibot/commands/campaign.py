@@ -23,43 +23,39 @@ def _fmt(x: float | None, spec: str = ".1f") -> str:
 
 def planner_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the per-planner table (shared by the terminal and summary.md)."""
-    head = [
-        "planner",
-        "n",
-        "success",
-        "95% CI",
-        "ground median s",
-        "ground p90 s",
-        "/oracle median",
-        "retries/mission",
-        "switches/s",
-        "claimed but false",
-        "failures",
-    ]
+    head = ["planner", "n", "success [95% CI]", "ground s med/p90", "/oracle", "retries", "sw/s"]
+    head.append("false claims")
     rows = []
     for name, p in summary["planners"].items():
         lo, hi = p["success_ci95"]
-        failures = ", ".join(f"{k} x{v}" for k, v in p["failures"].items()) or "-"
+        g = p["ground_time_s"]
         rows.append(
             [
                 name,
                 str(p["n"]),
-                f"{p['success_rate']:.0%}",
-                f"{lo:.0%}-{hi:.0%}",
-                _fmt(p["ground_time_s"]["median"]),
-                _fmt(p["ground_time_s"]["p90"]),
+                f"{p['success_rate']:.0%} [{lo:.0%}-{hi:.0%}]",
+                f"{_fmt(g['median'])}/{_fmt(g['p90'])}",
                 _fmt(p["oracle"]["median_ratio"], ".2f"),
                 _fmt(p["retries_per_mission"], ".2f"),
                 _fmt(p["action_switches_per_s"], ".2f"),
                 str(p["claimed_vs_true"]["claimed_but_false"]),
-                failures,
             ]
         )
     return head, rows
 
 
+def failure_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    head = ["planner", "failure reason", "count"]
+    rows = [
+        [name, reason, str(count)]
+        for name, p in summary["planners"].items()
+        for reason, count in p["failures"].items()
+    ]
+    return head, rows
+
+
 def scenario_table(summary: dict) -> tuple[list[str], list[list[str]]]:
-    head = ["planner", "entry", "n", "success", "95% CI", "ground median s"]
+    head = ["planner", "entry", "n", "success [95% CI]", "ground s median"]
     rows = []
     for planner, entries in summary["by_scenario"].items():
         for label, g in entries.items():
@@ -69,8 +65,7 @@ def scenario_table(summary: dict) -> tuple[list[str], list[list[str]]]:
                     planner,
                     label,
                     str(g["n"]),
-                    f"{g['success_rate']:.0%}",
-                    f"{lo:.0%}-{hi:.0%}",
+                    f"{g['success_rate']:.0%} [{lo:.0%}-{hi:.0%}]",
                     _fmt(g["ground_time_s"]["median"]),
                 ]
             )
@@ -78,18 +73,7 @@ def scenario_table(summary: dict) -> tuple[list[str], list[list[str]]]:
 
 
 def paired_table(summary: dict) -> tuple[list[str], list[list[str]]]:
-    head = [
-        "A vs B",
-        "pairs",
-        "both",
-        "only A",
-        "only B",
-        "neither",
-        "McNemar p",
-        "ground A-B median s",
-        "95% CI (sign test)",
-        "sign p",
-    ]
+    head = ["A vs B", "pairs", "both/A/B/none", "McNemar p", "A-B s med", "95% CI", "sign p"]
     rows = []
     for pair, d in summary["paired"].items():
         s, g = d["success"], d["ground_time_diff_s"]
@@ -98,10 +82,7 @@ def paired_table(summary: dict) -> tuple[list[str], list[list[str]]]:
             [
                 pair,
                 str(s["n_pairs"]),
-                str(s["both"]),
-                str(s["only_a"]),
-                str(s["only_b"]),
-                str(s["neither"]),
+                f"{s['both']}/{s['only_a']}/{s['only_b']}/{s['neither']}",
                 f"{s['mcnemar_p']:.3f}",
                 _fmt(g["median_diff"], "+.2f"),
                 "-" if ci is None else f"[{ci[0]:+.2f}, {ci[1]:+.2f}]",
@@ -143,6 +124,10 @@ def summary_markdown(summary: dict) -> str:
         "",
         _markdown(*planner_table(summary)),
         "",
+        "## Failures (ground truth) by reason",
+        "",
+        _markdown(*failure_table(summary)),
+        "",
         "## Per suite entry",
         "",
         _markdown(*scenario_table(summary)),
@@ -152,7 +137,9 @@ def summary_markdown(summary: dict) -> str:
             "",
             "## Paired comparisons (same seeds, same worlds)",
             "",
-            "Ground-time differences over the seeds both planners solved; negative = A faster.",
+            "Success: both / only A / only B / neither solved, exact McNemar p. Ground time: "
+            "median of A - B over the seeds both solved (negative = A faster), sign-test 95 % "
+            "CI (needs >= 6 pairs) and exact sign-test p.",
             "",
             _markdown(*paired_table(summary)),
         ]
@@ -250,9 +237,12 @@ def run_campaign_command(
             raise ConfigError(str(error)) from None
     summary = result.summary
     console.print(_rich("Per planner", *planner_table(summary)))
+    console.print(_rich("Failures by reason", *failure_table(summary)))
     console.print(_rich("Per suite entry", *scenario_table(summary)))
     if summary["paired"]:
-        console.print(_rich("Paired (same seeds), ground A-B over both-solved", *paired_table(summary)))
+        console.print(
+            _rich("Paired, same seeds (A-B over seeds both solved)", *paired_table(summary))
+        )
     errors = sum(p["errors"] for p in summary["planners"].values())
     if errors:
         console.print(f"[red]{errors} missions raised an error; see 'error' in missions.jsonl[/]")
@@ -262,7 +252,7 @@ def run_campaign_command(
 
 
 def run_bench_command(
-    out: Path, rtf_runs: int = 3, throughput_missions: int = 4, console: Console | None = None
+    out: Path, rtf_runs: int = 3, throughput_missions: int = 6, console: Console | None = None
 ) -> dict:
     """Measure and print the benchmarks; writes bench.json into out."""
     from spibot.experiments.bench import run_bench

@@ -16,7 +16,9 @@ Frames: world z up; robot body x forward, y left; yaw CCW.
 
 from __future__ import annotations
 
+import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,6 +136,8 @@ def perception_preset(name: str) -> PerceptionParams:
         raise ConfigError(f"unknown perception preset {name!r}; valid: {valid}") from None
 
 
+Point = tuple[float, float]
+
 # Camera axes in the drone body frame: x_c = x_b, y_c = -y_b, z_c = -z_b (looking down).
 _BODY_TO_CAM = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
@@ -142,16 +146,19 @@ def _polygon_area(poly: np.ndarray) -> float:
     if len(poly) < 3:
         return 0.0
     x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    x_next, y_next = np.concatenate((x[1:], x[:1])), np.concatenate((y[1:], y[:1]))  # np.roll
+    return 0.5 * abs(float(np.dot(x, y_next) - np.dot(y, x_next)))
 
 
 def _clip_convex(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
     """Sutherland-Hodgman: subject polygon clipped by a convex CCW polygon."""
-    out = [p for p in subject]
-    n = len(clip)
+    # On (x, y) float tuples: a few 2-D points, where numpy's per-element cost would dominate.
+    out = [tuple(p) for p in np.asarray(subject, dtype=float).tolist()]
+    corners = [tuple(p) for p in np.asarray(clip, dtype=float).tolist()]
+    n = len(corners)
     for i in range(n):
-        a, b = clip[i], clip[(i + 1) % n]
-        edge = b - a
+        a, b = corners[i], corners[(i + 1) % n]
+        edge = (b[0] - a[0], b[1] - a[1])
         inp, out = out, []
         if not inp:
             break
@@ -170,11 +177,15 @@ def _clip_convex(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
     return np.array(out) if out else np.zeros((0, 2))
 
 
-def _intersect(p1: np.ndarray, p2: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    d1, d2 = p2 - p1, b - a
+def _intersect(p1: Point, p2: Point, a: Point, b: Point) -> Point:
+    """Where segment p1-p2 crosses the line through a and b."""
+    d1 = (p2[0] - p1[0], p2[1] - p1[1])
+    d2 = (b[0] - a[0], b[1] - a[1])
     denom = d1[0] * d2[1] - d1[1] * d2[0]
+    if denom == 0.0:  # parallel (only by rounding, since p1 and p2 are on opposite sides)
+        return (math.nan, math.nan)
     s = ((a[0] - p1[0]) * d2[1] - (a[1] - p1[1]) * d2[0]) / denom
-    return p1 + s * d1
+    return (p1[0] + s * d1[0], p1[1] + s * d1[1])
 
 
 def covered_fraction(
@@ -235,11 +246,13 @@ class SimulatedTargetDetector:
 
     # --- the device interface -------------------------------------------------------------
 
-    def update(self, t: float, truth: PerceptionTruth) -> None:
+    def update(self, t: float, truth: PerceptionTruth | Callable[[], PerceptionTruth]) -> None:
         """Advance to time t: capture a frame if one is due, release delivered observations.
 
         Call at least at twice the frame rate (the 50 Hz control tick is fine): a frame that
-        falls due between calls is captured at the call, from the truth given then.
+        falls due between calls is captured at the call, from the truth given then. `truth`
+        may be a zero-argument callable, called only when a frame is taken (a simulator need
+        not assemble the truth at every tick).
         """
         self._now = t
         if self._next_capture is None:
@@ -247,7 +260,7 @@ class SimulatedTargetDetector:
         if t >= self._next_capture:
             while self._next_capture <= t:
                 self._next_capture += self._period
-            obs = self._capture(truth)
+            obs = self._capture(truth() if callable(truth) else truth)
             if obs is not None:
                 latency = self._rng.uniform(*self.params.latency_s)
                 release = max(obs.t_capture + latency, self._last_release)  # FIFO pipeline
@@ -289,7 +302,9 @@ class SimulatedTargetDetector:
 
     def blur_px(self, truth: PerceptionTruth) -> float:
         """Motion blur length (px) over one exposure from the camera's rotation and motion."""
-        r_wc = rotation_matrix(np.asarray(truth.camera_rpy)) @ _BODY_TO_CAM
+        return self._blur_px(truth, rotation_matrix(np.asarray(truth.camera_rpy)) @ _BODY_TO_CAM)
+
+    def _blur_px(self, truth: PerceptionTruth, r_wc: np.ndarray) -> float:
         w_c = r_wc.T @ np.asarray(truth.camera_ang_vel, dtype=float)
         v_c = r_wc.T @ np.asarray(truth.camera_lin_vel, dtype=float)
         depth = max(truth.camera_pos[2] - truth.target.z_top, 0.1)
@@ -336,7 +351,7 @@ class SimulatedTargetDetector:
             return self._status("fov")
         if covered_fraction(c, rob, tgt, p) > p.occlusion_fraction:
             return self._status("occluded")
-        blur = self.blur_px(truth)
+        blur = self._blur_px(truth, r_wc)
         if blur > p.max_blur_px:
             return self._status("blur")
         if drop:

@@ -84,12 +84,12 @@ class ScenarioParams(BaseModel):
         return self
 
 
-def _ship(sea_state: str) -> ScenarioParams:
+def _ship(sea_state: str, name: str = "ship_deck") -> ScenarioParams:
     # Wind by sea state: WMO sea state vs Beaufort (SS2 ~ Bft 2-3, SS3 ~ Bft 3-4,
     # SS4 ~ Bft 4-5), lower ends since a sea also carries swell (est.).
     wind = {"SS2": (2.0, 5.0), "SS3": (4.0, 8.0), "SS4": (6.0, 10.0)}[sea_state]
     return ScenarioParams(
-        name="ship_deck",
+        name=name,
         description=f"Steel deck of a 10-20 m vessel in sea state {sea_state} (MBZIRC).",
         terrain=TerrainParams(kind="ship_deck"),
         deck=DeckMotionParams(sea_state=sea_state),
@@ -130,6 +130,9 @@ def _base(name: str) -> ScenarioParams:
         )
     if name == "ship_deck":
         return _ship("SS3")
+    if name.startswith("ship_deck_ss"):
+        # Named sea states, so suites, exports and missions can pick one by name.
+        return _ship(name[-3:].upper(), name)
     if name == "uneven_landing":
         return ScenarioParams(
             name="uneven_landing",
@@ -149,6 +152,9 @@ SCENARIO_NAMES: tuple[str, ...] = (
     "grass",
     "coastal_mats",
     "ship_deck",
+    "ship_deck_ss2",
+    "ship_deck_ss3",
+    "ship_deck_ss4",
     "uneven_landing",
 )
 

@@ -31,16 +31,16 @@ class BumpParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     height_m: float = Field(
-        0.24,
+        0.25,
         gt=0.0,
         le=0.5,
-        description="Rock height. With the offset below, a 0.39 m plate resting on it tilts "
-        "atan(h/(offset + half-extent 0.2-0.28 m)) = 37-45 deg > the 25-35 deg instability "
-        "threshold whatever the robot's heading (est.).",
+        description="Mound height. A first choice (a 0.24 m stone of radius 0.12 m, 4 cm off "
+        "the landing point) was straddled by the legged robot in simulation (max tilt ~17 deg); "
+        "a wider mound under one side tips it past the 25 deg threshold (est.).",
     )
-    radius_m: float = Field(0.12, gt=0.0, le=0.5, description="Footprint radius (a stone).")
+    radius_m: float = Field(0.3, gt=0.0, le=0.5, description="Footprint radius (a mound).")
     offset_m: float = Field(
-        0.04,
+        0.15,
         ge=0.0,
         le=0.3,
         description="Rock centre distance from the landing point, so the robot tips one way "

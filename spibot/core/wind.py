@@ -16,6 +16,8 @@ Frames: world, x/y horizontal, z up; wind vectors say where the air moves TO (m/
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.linalg import expm
@@ -92,16 +94,43 @@ class _Grid:
     def __init__(self, dt: float, width: int) -> None:
         self.dt = dt
         self.values = np.empty((0, width))
+        # The simulation asks for the same instant several times per control tick.
+        self._last_t: float | None = None
+        self._last_row = np.empty(width)
+        self._covered_t = -math.inf  # series known up to here (set by extend_to)
+
+    def sample(self, t: float | np.ndarray, lead: float, make_chunk) -> np.ndarray:
+        """Values at t (clamped to t >= 0), extending the series to t + lead first."""
+        if isinstance(t, (int, float)):  # one instant (np.float64 too): cheap scalar path
+            t = max(float(t), 0.0)
+            if t != self._last_t:
+                if t + lead > self._covered_t:
+                    self.extend_to(t + lead, make_chunk)
+                row = self.row(t)
+                row.flags.writeable = False  # shared by the callers of this instant
+                self._last_t, self._last_row = t, row
+            return self._last_row
+        t = np.maximum(np.asarray(t, dtype=float), 0.0)
+        self.extend_to(float(np.max(t)) + lead, make_chunk)
+        return self.interp(t)
 
     def extend_to(self, t_max: float, make_chunk) -> None:
         n_chunk = int(round(_CHUNK_S / self.dt))
         while (self.values.shape[0] - 1) * self.dt < t_max:
             self.values = np.concatenate([self.values, make_chunk(n_chunk)], axis=0)
+        self._covered_t = (self.values.shape[0] - 1) * self.dt
 
     def interp(self, t: np.ndarray) -> np.ndarray:
         k = t / self.dt
         i0 = np.clip(np.floor(k).astype(int), 0, self.values.shape[0] - 2)
         frac = (k - i0)[..., None]
+        return self.values[i0] * (1.0 - frac) + self.values[i0 + 1] * frac
+
+    def row(self, t: float) -> np.ndarray:
+        """interp() for one time, with the same arithmetic but no index arrays."""
+        k = t / self.dt
+        i0 = min(max(math.floor(k), 0), self.values.shape[0] - 2)
+        frac = k - i0
         return self.values[i0] * (1.0 - frac) + self.values[i0 + 1] * frac
 
 
@@ -140,9 +169,7 @@ class WindField:
 
     def gust_wind_frame(self, t: float | np.ndarray) -> np.ndarray:
         """Gust (along-wind, cross-wind, vertical) at t, without the mean."""
-        t = np.maximum(np.asarray(t, dtype=float), 0.0)
-        self._grid.extend_to(float(np.max(t)) + self.params.dt_s, self._chunk)
-        return self._grid.interp(t)
+        return self._grid.sample(t, self.params.dt_s, self._chunk)
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
         """Wind velocity (m/s, world frame) at t; shape t.shape + (3,)."""
@@ -286,9 +313,7 @@ class DroneStationKeeping:
         return self._rows(winds[1:], xs.reshape(n, 3, 3), nav)
 
     def _at(self, t: float | np.ndarray) -> np.ndarray:
-        t = np.maximum(np.asarray(t, dtype=float), 0.0)
-        self._grid.extend_to(float(np.max(t)) + self.dt, self._chunk)
-        return self._grid.interp(t)
+        return self._grid.sample(t, self.dt, self._chunk)
 
     def drone_offset(self, t: float | np.ndarray) -> np.ndarray:
         """Position error of the drone from its set-point (m, world xyz) at t."""

@@ -103,6 +103,7 @@ class MissionManager:
         self._target_world_xy = target_world_xy
         self._target_xy: tuple[float, float] | None = target_xy_hint
         self._lift_xy: tuple[float, float] | None = None
+        self._climb_xy: tuple[float, float] | None = None
         self._lift_over_t = 0.0
         self._drop_xy = (float(drop_xy[0]), float(drop_xy[1]))
 
@@ -125,7 +126,7 @@ class MissionManager:
         self._goal_reached_t: float | None = None
         self._regaining_slack = False
         self._slack_goal_m: float | None = None
-        self._overload = Dwell(self.p.touchdown_dwell_s)
+        self._overload = Dwell(self.p.overload_dwell_s)
         self._verified_load_n: float | None = None
 
         self._t0: float | None = None
@@ -463,15 +464,30 @@ class MissionManager:
             math.hypot(x - self._lift_xy[0], y - self._lift_xy[1]) <= self.p.lift_over_tolerance_m
         )
         if near or t - self._lift_over_t > self.p.lift_over_timeout_s:
+            self._climb_xy = self._lift_xy
             self._lift_xy = None
             return True
         return False
+
+    def _climb_once_taut(self) -> None:
+        """Climb while reeling in, once the winch has taken up the slack.
+
+        The winch alone (~0.1 m/s) is slower than a heaving deck (SS3: ~0.4 m/s peak), which
+        lets the wire go slack and snatch the load; climbing before the wire is taut would
+        snatch it at the climb rate instead.
+        """
+        if self._climb_xy is None or self._levels is None or self._filter.value is None:
+            return
+        if self._filter.value >= self.p.climb_taut_fraction * self._levels.hanging_n:
+            self.flight.goto(*self._climb_xy, self.p.hover_altitude_m + self.p.lift_climb_m)
+            self._climb_xy = None
 
     def _on_lift(self, t: float) -> None:
         assert self._touchdown_m is not None and self._levels is not None
         if not self._over_lift_point(t):
             self._command(0.0)
             return
+        self._climb_once_taut()
         self._command(-self.p.lift_speed_mps)
         clear_m = max(self._stow_m or 0.0, self._touchdown_m - self.p.verify_height_m)
         if self._paid > clear_m + self.p.length_tolerance_m:

@@ -82,6 +82,27 @@ class DroneMissionParams(BaseModel):
         description="Floor on the approach speed so a length goal is reached, not crept up on "
         "(est.).",
     )
+    lift_climb_m: float = Field(
+        1.0,
+        ge=0,
+        description="The drone climbs this much as the winch reels in, so the robot and case "
+        "leave a heaving deck quickly (est.; a multirotor climbs at ~0.5 m/s with the load).",
+    )
+    overload_dwell_s: float = Field(
+        1.5,
+        gt=0,
+        description="An overload must last this long to stop the mission: lifting off a "
+        "heaving deck gives snatch loads above the design load for fractions of a second "
+        "(seen in simulation at SS3), which the wire and winch take (the 51.5 N design load "
+        "is 19 % of the winch's 275 N stall tension).",
+    )
+    climb_taut_fraction: float = Field(
+        0.5,
+        gt=0,
+        le=1.5,
+        description="Start the climb once the tether load reaches this fraction of the "
+        "robot's hanging weight (the slack is taken up; est.).",
+    )
     lift_over_tolerance_m: float = Field(
         0.08,
         gt=0,

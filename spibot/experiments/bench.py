@@ -142,8 +142,15 @@ def measure_throughput(n_missions: int, seed_base: int = 1000) -> dict:
             "wall_s": round(wall, 3),
             "sim_s": round(sum(r["sim_time_s"] or 0 for r in rows), 3),
             "successes": sum(r["success"] for r in rows),
+            "errors": [r["error"] for r in rows if r["error"]],
         }
-    return {"missions_per_minute": out, "detail": detail, "seeds": [seed_base, seed_base + n_missions - 1]}
+        if detail[str(workers)]["errors"]:
+            raise RuntimeError(f"bench missions failed: {detail[str(workers)]['errors']}")
+    return {
+        "missions_per_minute": out,
+        "detail": detail,
+        "seeds": [seed_base, seed_base + n_missions - 1],
+    }
 
 
 def _selection_module():
@@ -162,13 +169,17 @@ def measure_selection(n: int = 20000, repeats: int = 3, seed: int = 0) -> dict |
     if module is None:
         return None
     result = module.bench(BENCH_PLANNER, module.random_states(n, seed), repeats)
-    return {"p50": result["median_us"], "p99": result["p99_us"], "n_decisions": result["n_decisions"]}
+    return {
+        "p50": result["median_us"],
+        "p99": result["p99_us"],
+        "n_decisions": result["n_decisions"],
+    }
 
 
 def run_bench(
     out: Path,
     rtf_runs: int = 3,
-    throughput_missions: int = 4,
+    throughput_missions: int = 6,
     log: Callable[[str], None] = print,
 ) -> dict:
     """All figures; writes out/bench.json and logs a line per figure."""

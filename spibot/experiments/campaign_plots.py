@@ -32,18 +32,18 @@ def _box_strip(ax, groups: dict[str, list[float]], ylabel: str, jitter_seed: int
             showfliers=False,
         )
     rng = np.random.default_rng(jitter_seed)  # fixed jitter: same data, same picture
-    for pos, name, values in zip(positions, names, data, strict=True):
+    for pos, name, values in zip(positions, names, data, strict=True):  # points over boxes
         xs = pos + rng.uniform(-0.15, 0.15, size=len(values))
         ax.scatter(xs, values, s=14, alpha=0.7, color=_colour(name), zorder=3)
-        ax.text(pos, ax.get_ylim()[0], f"n={len(values)}", ha="center", va="bottom", fontsize=8)
-    ax.set_xticks(positions, names)
+    ax.set_xticks(positions, [f"{name}\nn={len(groups[name])}" for name in names])
     ax.set_ylabel(ylabel)
     ax.grid(axis="y", alpha=0.3)
 
 
 def plot_ground_times(rows: list[dict], path: Path) -> Path:
     """Ground time of successful missions per planner (box + points), and ratio to the oracle."""
-    planners = sorted({r["planner"] for r in rows})
+    seen = {r["planner"] for r in rows}
+    planners = [p for p in PLANNER_COLOURS if p in seen] + sorted(seen - set(PLANNER_COLOURS))
     times = {
         p: [r["ground_time_s"] for r in rows if r["planner"] == p and r["success"]]
         for p in planners

@@ -88,6 +88,7 @@ def run_mission(
     frame_callback: Callable[[SimWorld], None] | None = None,
     frame_period_s: float = 0.1,
     spec: EpisodeSpec | None = None,
+    on_step: Callable[[SimWorld, object], None] | None = None,
 ) -> MissionResult:
     """Run one mission; returns the report dict (see docs/mission.md for its keys)."""
     cfg = config or MissionConfig()
@@ -220,6 +221,8 @@ def run_mission(
                 frame_callback(world)
             if on_tick is not None:
                 on_tick(t, label)
+            if on_step is not None:
+                on_step(world, rec)  # tests and tools: the world and the robot's tick record
             if drone.done:
                 break
         truth = world.truth()

@@ -29,9 +29,10 @@ def _wrap(angle: float) -> float:
 
 
 def grasp_time_s(behaviour: BehaviourParams | None = None) -> float:
-    """Stop-and-settle + closing stroke + settle-before-judging of the grasp behaviour."""
+    """Stop-and-settle + closing stroke + settle + confirming reads of the grasp behaviour."""
     b = behaviour or BehaviourParams()
-    return b.stop_before_grasp_s + b.grasp_close_time_s + b.grasp_settle_s
+    confirm = (b.grasp_confirm_reads - 1) * b.grasp_confirm_interval_s
+    return b.stop_before_grasp_s + b.grasp_close_time_s + b.grasp_settle_s + confirm
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,15 @@ class BehaviourParams(BaseModel):
     grasp_settle_s: float = Field(
         0.5, ge=0, description="Wait after the closing move before judging the grip."
     )
+    grasp_confirm_reads: int = Field(
+        2, ge=1, description="Position reads that must all show the grip (POS_READ ~70 ms)."
+    )
+    grasp_confirm_interval_s: float = Field(
+        0.2,
+        ge=0,
+        description="Time between those reads: legs freed by a slipping case move "
+        "~1 rad in 0.2 s at the servo's speed, far past the stall threshold.",
+    )
     grasp_max_tries: int = Field(
         1, ge=1, description="Closing strokes before the grasp counts as failed (then retry)."
     )
@@ -80,6 +89,8 @@ class GraspProgress:
     phase: str = "settle"  # settle -> closing -> judging -> holding | failed
     t_phase: float = 0.0
     tries: int = 0
+    reads: int = 0  # consecutive position reads that showed a grip
+    t_next_read: float | None = None
     result: GraspCheck | None = None
     history: list[str] = field(default_factory=list)
 
@@ -171,10 +182,22 @@ class Behaviours:
                 return BehaviourCommand(closed, p.grasp_close_time_s, read_positions=True)
             return BehaviourCommand(closed, p.grasp_close_time_s)
         if g.phase == "judging":
+            if g.t_next_read is not None:
+                if t < g.t_next_read:
+                    return BehaviourCommand(closed, p.grasp_close_time_s)
+                g.t_next_read = None
+                return BehaviourCommand(closed, p.grasp_close_time_s, read_positions=True)
             if measured is None:
                 return BehaviourCommand(closed, p.grasp_close_time_s, read_positions=True)
             g.result = check_grasp(closed, measured, p.grasp_check)
-            if g.result.confirmed:
+            if g.result.confirmed and g.reads < p.grasp_confirm_reads:
+                # Stalled once is not enough: read again a moment later, so a case that is
+                # slipping away right now (legs still catching up) is not taken for a grip.
+                g.reads += 1
+                if g.reads < p.grasp_confirm_reads:
+                    g.t_next_read = t + p.grasp_confirm_interval_s
+                    return BehaviourCommand(closed, p.grasp_close_time_s)
+            if g.result.confirmed and g.reads >= p.grasp_confirm_reads:
                 g.phase = "holding"
             elif g.tries < p.grasp_max_tries:
                 g.phase, g.t_phase = "settle", t  # reopen and try again

@@ -89,6 +89,7 @@ class TickRecord:
     sent: list[str]
     received: list[str]
     readings: dict
+    grasp_phase: str | None = None
 
 
 class RobotRuntime:
@@ -204,6 +205,7 @@ class RobotRuntime:
             sent=sent,
             received=received,
             readings=readings,
+            grasp_phase=self.behaviours.grasp.phase if self.behaviours.grasp else None,
         )
 
     def _after_behaviour(self, action: Action, t: float, sent: list[str]) -> None:

@@ -195,6 +195,8 @@ class SimUltrasonic:
         self._site = _id(model, mujoco.mjtObj.mjOBJ_SITE, f"us_{sensor}")
         self._body = int(model.site_bodyid[self._site])
         self._root = int(model.body_rootid[self._body])
+        # Root body of every geom: tells a hit on the robot itself without a Python lookup.
+        self._geom_root = model.body_rootid[model.geom_bodyid]
         self._dirs, self._weights = cone_rays(self.params)
         p = self.params
         self._fault = FaultInjector(_pick_fault(faults, f"us_{sensor}"), rng, self._garbage)
@@ -261,10 +263,10 @@ class SimUltrasonic:
         )
         normal = normal.reshape(n, 3)
         cos_inc = np.abs(np.einsum("ij,ij->i", normal, dirs))
-        for i in np.flatnonzero(geomid >= 0):
-            if int(m.body_rootid[m.geom_bodyid[geomid[i]]]) == self._root:
-                step = dist[i] + 1e-4
-                dist[i], cos_inc[i] = self._cast(origin + step * dirs[i], dirs[i], step)
+        own = (geomid >= 0) & (self._geom_root[geomid] == self._root)
+        for i in np.flatnonzero(own):
+            step = dist[i] + 1e-4
+            dist[i], cos_inc[i] = self._cast(origin + step * dirs[i], dirs[i], step)
         dist[geomid < 0] = -1.0
         return dist, cos_inc
 
@@ -322,6 +324,7 @@ class SimForceSensor:
         self.part = part or fsr_model.draw_part(self.params, rng)  # truth: not for the estimator
         sid = _id(model, mujoco.mjtObj.mjOBJ_SENSOR, "tether_force")
         self._adr = int(model.sensor_adr[sid])
+        self._sensordata = data.sensordata  # a view into MuJoCo's buffer, fetched once
         p = self.params
         self._fault = FaultInjector(
             _pick_fault(faults, "force"),
@@ -339,7 +342,7 @@ class SimForceSensor:
     @property
     def tether_force_n(self) -> float:
         """The raw (unfiltered) tether tension now (N)."""
-        return max(float(self.data.sensordata[self._adr]), 0.0)
+        return max(float(self._sensordata[self._adr]), 0.0)
 
     @property
     def mount_force_n(self) -> float:
@@ -464,6 +467,9 @@ class SimImu:
             [p.accel_range_g * GRAVITY_MPS2 / 32768.0, math.radians(p.gyro_range_dps) / 32768.0], 3
         )
         self._idx = np.r_[self._acc_adr : self._acc_adr + 3, self._gyro_adr : self._gyro_adr + 3]
+        if self._gyro_adr == self._acc_adr + 3:  # the usual layout: one slice, no gather
+            self._idx = slice(self._acc_adr, self._acc_adr + 6)
+        self._sensordata = data.sensordata  # a view into MuJoCo's buffer, fetched once
         self._fault = FaultInjector(_pick_fault(faults, "imu"), rng, self._garbage)
         self._state: np.ndarray | None = None
         self._last_t: float | None = None
@@ -477,9 +483,9 @@ class SimImu:
         return tuple(values[:3]), tuple(values[3:])
 
     def update(self, t: float) -> None:
-        raw = self.data.sensordata[self._idx]
+        raw = self._sensordata[self._idx]
         if self._state is None:
-            self._state = raw
+            self._state = raw.copy()  # raw may be a view of the live sensor buffer
         elif self._last_t is not None and t > self._last_t:
             dt = t - self._last_t
             if dt != self._alpha_dt:  # the DLPF's exact step, cached for the fixed timestep
@@ -491,7 +497,8 @@ class SimImu:
             return
         self._next_sample = _next_slot(t, 0.0, self._period)
         x = self._map @ self._state + self._bias + self._sigma * self._rng.standard_normal(6)
-        codes = np.clip(np.round(x / self._lsb), -32768, 32767)
+        # The int16 register's range (np.minimum/maximum: np.clip's wrapper costs more here).
+        codes = np.minimum(np.maximum(np.round(x / self._lsb), -32768.0), 32767.0)
         values = (codes * self._lsb).tolist()
         faulted = self._fault.apply(t, (tuple(values[:3]), tuple(values[3:])))
         if faulted is DROPPED:

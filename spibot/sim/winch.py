@@ -60,7 +60,10 @@ class SimWinch:
         self.data = data
         self.rng = rng
         self._tendon = model.tendon("tether").id
-        self._force_adr = model.sensor_adr[model.sensor("tether_force").id]
+        self._force_adr = int(model.sensor_adr[model.sensor("tether_force").id])
+        # Views into MuJoCo's own buffers, fetched once: update() runs at every physics step.
+        self._sensordata = data.sensordata
+        self._tendon_range = model.tendon_range
         self.paid_out_m = 0.0
         self.commanded_mps = 0.0
         self.line_speed_mps = 0.0
@@ -80,32 +83,45 @@ class SimWinch:
 
     @property
     def tension_n(self) -> float:
-        return float(self.data.sensordata[self._force_adr])
+        return float(self._sensordata[self._force_adr])
 
     def set_paid_out(self, paid_out_m: float) -> None:
-        self.paid_out_m = float(np.clip(paid_out_m, 0.0, self.p.max_paid_out_m))
+        self.paid_out_m = _clip(float(paid_out_m), 0.0, self.p.max_paid_out_m)
         self._apply_length()
 
     def _apply_length(self) -> None:
-        self.model.tendon_range[self._tendon, 1] = self.p.stowed_length_m + self.paid_out_m
+        self._tendon_range[self._tendon, 1] = self.p.stowed_length_m + self.paid_out_m
 
     def update(self, dt: float) -> None:
+        # Plain float math: this runs at every 2 ms physics step, numpy on scalars costs more
+        # than the whole model.
+        p = self.p
         tension = max(self.tension_n, 0.0)
-        a = dt / (self.p.load_tau_s + dt)
+        a = dt / (p.load_tau_s + dt)
         self._load += a * (tension - self._load)
         # Torque-speed line: reeling in against the load is slower; paying out is not helped.
         headroom = max(0.0, 1.0 - self._load / self.stall_tension_n)
         limit = self.no_load_speed_mps * (headroom if self.commanded_mps < 0 else 1.0)
-        wanted = float(np.clip(self.commanded_mps, -limit, limit))
-        max_dv = self.p.max_accel_mps2 * dt
-        self.line_speed_mps += float(np.clip(wanted - self.line_speed_mps, -max_dv, max_dv))
+        wanted = _clip(self.commanded_mps, -limit, limit)
+        max_dv = p.max_accel_mps2 * dt
+        self.line_speed_mps += _clip(wanted - self.line_speed_mps, -max_dv, max_dv)
         new = self.paid_out_m + self.line_speed_mps * dt
-        if new < 0.0 or new > self.p.max_paid_out_m:
+        if new < 0.0 or new > p.max_paid_out_m:
             self.line_speed_mps = 0.0
         self.set_paid_out(new)
         t = float(self.data.time)
         if t >= self._t_next:
-            self._t_next = t + 1.0 / self.p.rate_hz
-            bias = self.p.friction_bias_n * float(np.sign(-self.line_speed_mps))
-            load = self._load + bias + self.p.load_noise_n * self.rng.standard_normal()
-            self._pending = WinchReading(t, self.paid_out_m, self.line_speed_mps, float(load))
+            self._t_next = t + 1.0 / p.rate_hz
+            bias = p.friction_bias_n * _sign(-self.line_speed_mps)
+            load = self._load + bias + p.load_noise_n * float(self.rng.standard_normal())
+            self._pending = WinchReading(t, self.paid_out_m, self.line_speed_mps, load)
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """np.clip for one float (same result: the upper bound wins if lo > hi)."""
+    return min(max(x, lo), hi)
+
+
+def _sign(x: float) -> float:
+    """np.sign for one float: -1, 0 or 1."""
+    return float((x > 0.0) - (x < 0.0))

@@ -47,6 +47,12 @@ class WorldParams(BaseModel):
     drone_transit_speed_mps: float = Field(
         0.5, gt=0, description="Horizontal speed when repositioning with the robot hanging (est.)."
     )
+    drone_climb_speed_mps: float = Field(
+        0.3, gt=0, description="Vertical speed of the autopilot with the robot hanging (est.)."
+    )
+    drone_vertical_accel_mps2: float = Field(
+        0.5, gt=0, description="Vertical acceleration limit with the load hanging (est.)."
+    )
     deck_table_chunk_s: float = Field(10.0, gt=0, description="Deck motion precomputed per chunk.")
 
 
@@ -57,6 +63,7 @@ class SimDroneFlight:
         self.world = world
         self.setpoint = np.array([x, y, altitude], dtype=float)
         self.goal = self.setpoint.copy()
+        self.vz = 0.0
 
     def goto(self, x_m: float, y_m: float, altitude_m: float) -> None:
         self.goal = np.array([x_m, y_m, altitude_m], dtype=float)
@@ -67,6 +74,12 @@ class SimDroneFlight:
         max_step = self.world.p.drone_transit_speed_mps * dt
         if dist > max_step:
             step[:2] *= max_step / dist
+        # Vertical: speed and acceleration limited (a loaded multirotor climbs gently).
+        p = self.world.p
+        wanted = max(-p.drone_climb_speed_mps, min(p.drone_climb_speed_mps, step[2] / dt))
+        dv = p.drone_vertical_accel_mps2 * dt
+        self.vz += max(-dv, min(dv, wanted - self.vz))
+        step[2] = self.vz * dt
         self.setpoint += step
 
     def position(self) -> tuple[float, float, float]:
@@ -110,6 +123,14 @@ class SimWorld:
         self._drone_mocap = m.body_mocapid[m.body("drone").id]
         self._anchor_site = m.site("tether_anchor").id
         self._target_half_h = float(m.geom_size[self._target_geom][2])
+        # Views into MuJoCo's buffers, fetched once (each attribute access builds a new array
+        # object, which adds up at 500 steps per simulated second).
+        self._mocap_pos = d.mocap_pos[self._drone_mocap]
+        self._mocap_quat = d.mocap_quat[self._drone_mocap]
+        self._robot_cvel = d.cvel[self._robot_body]
+        self._robot_xfrc = d.xfrc_applied[self._robot_body]
+        # Fraction of the tick reached after each substep, for the drone's interpolated path.
+        self._substep_frac = np.arange(1, self.n_substeps + 1)[:, None] / self.n_substeps
         robot_bodies = [b for b in range(m.nbody) if self._is_in_subtree(b, self._robot_body)]
         self._robot_geoms = np.isin(m.geom_bodyid, robot_bodies)
 
@@ -118,6 +139,9 @@ class SimWorld:
         if self.deck is not None:
             jid = m.joint("deck_root").id
             self._deck_qadr, self._deck_vadr = m.jnt_qposadr[jid], m.jnt_dofadr[jid]
+            self._deck_qpos = d.qpos[self._deck_qadr : self._deck_qadr + 7]
+            self._deck_qvel = d.qvel[self._deck_vadr : self._deck_vadr + 6]
+            self._deck_chunk_n = round(self.p.deck_table_chunk_s / m.opt.timestep)
             self._deck_tables: dict[int, tuple[np.ndarray, np.ndarray]] = {}
             self._write_deck(0.0)
 
@@ -160,9 +184,9 @@ class SimWorld:
         d.qpos[adr + 3 : adr + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
     def _place_drone(self) -> None:
-        self.data.mocap_pos[self._drone_mocap] = self.drone_position()
+        self._mocap_pos[:] = self.drone_position()
         roll, pitch = self.station.drone_rpy(self.data.time)[:2]
-        self.data.mocap_quat[self._drone_mocap] = _quat_from_rpy(roll, pitch, 0.0)
+        self._mocap_quat[:] = _quat_from_rpy(float(roll), float(pitch), 0.0)
 
     def drone_position(self, t: float | None = None) -> np.ndarray:
         offset = self.station.drone_offset(self.data.time if t is None else t)
@@ -185,12 +209,11 @@ class SimWorld:
         return table
 
     def _write_deck(self, t: float) -> None:
-        dt = self.model.opt.timestep
-        n = round(self.p.deck_table_chunk_s / dt)
-        k = round(t / dt)
+        n = self._deck_chunk_n
+        k = round(t / self.model.opt.timestep)
         qpos, qvel = self._deck_table(k // n)
-        self.data.qpos[self._deck_qadr : self._deck_qadr + 7] = qpos[k % n]
-        self.data.qvel[self._deck_vadr : self._deck_vadr + 6] = qvel[k % n]
+        self._deck_qpos[:] = qpos[k % n]
+        self._deck_qvel[:] = qvel[k % n]
 
     # -- stepping --------------------------------------------------------------------------
     def step(self) -> float:
@@ -200,29 +223,31 @@ class SimWorld:
         self._apply_wind()
         # The drone (and the winch site on it) moves smoothly: interpolate its pose over the
         # substeps, since a 20 ms jump of the wire's end would jerk the stiff tether.
-        start = d.mocap_pos[self._drone_mocap].copy()
+        start = self._mocap_pos.copy()
         self.flight.advance(CONTROL_DT_S)
         t_end = d.time + CONTROL_DT_S
         end = self.drone_position(t_end)
+        path = start + (end - start) * self._substep_frac  # one row per substep
+        deck = self.deck is not None
+        sensors, winch, servos = self.sensors, self.winch, self.servos
         for k in range(self.n_substeps):
-            if self.deck is not None:
+            if deck:
                 self._write_deck(d.time)
-            d.mocap_pos[self._drone_mocap] = start + (end - start) * ((k + 1) / self.n_substeps)
+            self._mocap_pos[:] = path[k]
             if k % self.servo_write_every == 0:
-                self.servos.apply()
+                servos.apply()
             mujoco.mj_step(m, d)
-            self.sensors.update(d.time)
-            self.winch.update(dt)
+            sensors.update(d.time)
+            winch.update(dt)
         self._place_drone()
-        self.detector.update(d.time, self.perception_truth())
+        self.detector.update(d.time, self.perception_truth)  # built only for a frame
         return float(d.time)
 
     def _apply_wind(self) -> None:
         v = self.wind.velocity(self.data.time)
-        robot_vel = self.data.cvel[self._robot_body][3:]
-        rel = v - robot_vel
-        drag = 0.5 * AIR_DENSITY * self.p.robot_drag_area_m2 * float(np.linalg.norm(rel)) * rel
-        self.data.xfrc_applied[self._robot_body, :3] = drag
+        rel = v - self._robot_cvel[3:]
+        speed = math.sqrt(float(rel.dot(rel)))  # = np.linalg.norm(rel), without its wrapper
+        self._robot_xfrc[:3] = 0.5 * AIR_DENSITY * self.p.robot_drag_area_m2 * speed * rel
 
     # -- truth -----------------------------------------------------------------------------
     def _yaw(self, body: int) -> float:
@@ -237,7 +262,7 @@ class SimWorld:
         target = d.xpos[self._target_body]
         return PerceptionTruth(
             t=t,
-            camera_pos=tuple(float(v) for v in d.mocap_pos[self._drone_mocap]),
+            camera_pos=tuple(self._mocap_pos.tolist()),
             camera_rpy=(float(rpy[0]), float(rpy[1]), 0.0),
             robot=PlanarPose(
                 float(robot[0]),
@@ -251,7 +276,7 @@ class SimWorld:
                 self._yaw(self._target_body),
                 float(target[2] + self._target_half_h),
             ),
-            camera_lin_vel=tuple(float(v) for v in self.station.drone_velocity(t)),
+            camera_lin_vel=tuple(self.station.drone_velocity(t).tolist()),
         )
 
     def surface_z_below(self, x: float, y: float) -> float:

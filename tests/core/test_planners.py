@@ -80,7 +80,9 @@ def test_every_planner_follows_the_ideal_sequence(name):
 
 def test_affordance_hysteresis_uses_and_resets_previous_action():
     p = make_planner("affordance", SelectionParams(hysteresis=0.02))
-    borderline = ms(theta=math.radians(1.6 * 12.8 / 5.5), d=1.0)  # aligning wins by a hair without bonus
+    borderline = ms(
+        theta=math.radians(1.6 * 12.8 / 5.5), d=1.0
+    )  # aligning wins by a hair without bonus
     p.decide(ms(theta=0.0, d=1.0), 0.0)
     assert p.decide(borderline, 0.02).action == A.APPROACHING
     p.reset()

@@ -16,7 +16,17 @@ from spibot.core.scenarios import (
 )
 from spibot.core.terrain import resting_tilt_rad
 
-EXPECTED = {"flat", "pontoon", "grass", "coastal_mats", "ship_deck", "uneven_landing"}
+EXPECTED = {
+    "flat",
+    "pontoon",
+    "grass",
+    "coastal_mats",
+    "ship_deck",
+    "uneven_landing",
+    "ship_deck_ss2",
+    "ship_deck_ss3",
+    "ship_deck_ss4",
+}
 
 
 def test_names_and_unknown_name_lists_valid_ones():

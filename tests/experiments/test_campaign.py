@@ -170,7 +170,7 @@ def test_summary_contract_and_worker_independence(tmp_path):
     planners = one.summary["planners"]
     assert list(planners) == list(PLANNERS)
     for name, p in planners.items():
-        assert REQUIRED_PLANNER_KEYS <= set(p)
+        assert set(p) >= REQUIRED_PLANNER_KEYS
         assert p["n"] == 8
         rows = [r for r in one.rows if r["planner"] == name]
         k = sum(r["success"] for r in rows)
@@ -225,20 +225,20 @@ def test_campaign_command_writes_files(tmp_path):
 
     from spibot.commands.campaign import run_campaign_command
 
-    console = Console(file=open(tmp_path / "console.txt", "w"), width=200)
-    summary = run_campaign_command(
-        suite="smoke",
-        n=4,
-        planner="all",
-        workers=1,
-        backend="local",
-        address=None,
-        seed_base=0,
-        out=tmp_path / "out",
-        mission_fn=FAKE,
-        console=console,
-    )
-    console.file.close()
+    with open(tmp_path / "console.txt", "w") as fh:
+        console = Console(file=fh, width=200)
+        summary = run_campaign_command(
+            suite="smoke",
+            n=4,
+            planner="all",
+            workers=1,
+            backend="local",
+            address=None,
+            seed_base=0,
+            out=tmp_path / "out",
+            mission_fn=FAKE,
+            console=console,
+        )
     out = tmp_path / "out"
     for name in ("summary.json", "missions.jsonl", "summary.md", "ground_times.png", "success.png"):
         assert (out / name).stat().st_size > 0

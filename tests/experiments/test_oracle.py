@@ -16,8 +16,11 @@ W = max_yaw_rate_radps(GaitParams())
 
 def test_grasp_time_is_the_behaviour_waits():
     b = BehaviourParams()
-    assert grasp_time_s(b) == pytest.approx(0.3 + 0.6 + 0.5)
-    assert grasp_time_s(b) == b.stop_before_grasp_s + b.grasp_close_time_s + b.grasp_settle_s
+    assert grasp_time_s(b) == pytest.approx(0.3 + 0.6 + 0.5 + 0.2)
+    assert grasp_time_s(b) == pytest.approx(
+        b.stop_before_grasp_s + b.grasp_close_time_s + b.grasp_settle_s
+        + (b.grasp_confirm_reads - 1) * b.grasp_confirm_interval_s
+    )
 
 
 def test_gait_speeds_are_credible():
@@ -27,19 +30,19 @@ def test_gait_speeds_are_credible():
 
 
 def test_hand_computed_case():
-    # Robot 1 m east of the target, facing east (away): turn pi, walk 1 m, grasp 1.4 s.
+    # Robot 1 m east of the target, facing east (away): turn pi, walk 1 m, grasp 1.6 s.
     o = oracle_bound((1.0, 0.0), 0.0, (0.0, 0.0))
     assert o.heading_error_rad == pytest.approx(math.pi)
     assert o.distance_m == pytest.approx(1.0)
-    assert o.total_s == pytest.approx(math.pi / W + 1.0 / V + 1.4)
+    assert o.total_s == pytest.approx(math.pi / W + 1.0 / V + 1.6)
     # Facing the target: no turn.
     o = oracle_bound((0.6, 0.8), math.atan2(-0.8, -0.6), (0.0, 0.0))
     assert o.turn_s == pytest.approx(0.0, abs=1e-12)
-    assert o.total_s == pytest.approx(1.0 / V + 1.4)
+    assert o.total_s == pytest.approx(1.0 / V + 1.6)
     # Target to the left by 90 deg, 0.5 m: quarter turn.
     o = oracle_bound((2.0, 1.0), 0.0, (2.0, 1.5))
     assert o.heading_error_rad == pytest.approx(math.pi / 2)
-    assert o.total_s == pytest.approx(math.pi / 2 / W + 0.5 / V + 1.4)
+    assert o.total_s == pytest.approx(math.pi / 2 / W + 0.5 / V + 1.6)
 
 
 def test_slower_gait_gives_longer_bound():
@@ -62,7 +65,7 @@ def _report(**extra):
 def test_report_first_landing():
     o = mission_oracle(_report())
     assert o.source == "first_landing"
-    assert o.total_s == pytest.approx(1.0 / V + 1.4)  # already facing the target
+    assert o.total_s == pytest.approx(1.0 / V + 1.6)  # already facing the target
 
 
 def test_report_uses_drop_point_of_the_successful_attempt():
@@ -70,9 +73,9 @@ def test_report_uses_drop_point_of_the_successful_attempt():
     o = mission_oracle(_report(attempts=2, drone=drone))
     # Relanded 2 m away with an unknown heading: walk only (still a lower bound).
     assert o.source == "drop_point_no_heading"
-    assert o.total_s == pytest.approx(2.0 / V + 1.4)
+    assert o.total_s == pytest.approx(2.0 / V + 1.6)
     o1 = mission_oracle(_report(attempts=1, drone=drone))
-    assert o1.source == "drop_point" and o1.total_s == pytest.approx(1.0 / V + 1.4)
+    assert o1.source == "drop_point" and o1.total_s == pytest.approx(1.0 / V + 1.6)
 
 
 def test_report_prefers_true_pose_at_start_of_final_attempt():
@@ -83,7 +86,7 @@ def test_report_prefers_true_pose_at_start_of_final_attempt():
     o = mission_oracle(_report(attempts=2, drone=drone, trajectory=trajectory))
     assert o.source == "truth_at_start"
     assert o.heading_error_rad == pytest.approx(math.pi / 2)
-    assert o.total_s == pytest.approx(math.pi / 2 / W + 0.5 / V + 1.4)
+    assert o.total_s == pytest.approx(math.pi / 2 / W + 0.5 / V + 1.6)
 
 
 def test_report_without_episode():

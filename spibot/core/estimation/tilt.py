@@ -18,6 +18,33 @@ from spibot.devices import ImuReading
 
 GRAVITY = 9.81
 
+Vec3 = tuple[float, float, float]
+
+
+def _vec(v) -> Vec3:
+    x, y, z = v
+    return float(x), float(y), float(z)
+
+
+def _dot(a: Vec3, b: Vec3) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _norm(a: Vec3) -> float:
+    return math.sqrt(_dot(a, a))
+
+
+def _scale(a: Vec3, k: float) -> Vec3:
+    return a[0] * k, a[1] * k, a[2] * k
+
+
+def _div(a: Vec3, k: float) -> Vec3:
+    return a[0] / k, a[1] / k, a[2] / k
+
+
+def _cross(a: Vec3, b: Vec3) -> Vec3:
+    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+
 
 class TiltParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
@@ -57,7 +84,11 @@ class TiltParams(BaseModel):
 
 
 class TiltEstimator:
-    """Up vector in the body frame from accel + gyro; tilt angle; instability rule."""
+    """Up vector in the body frame from accel + gyro; tilt angle; instability rule.
+
+    The vectors are kept as float triples: one update is a few dozen flops, and numpy's
+    per-call overhead on 3-vectors would cost ~10x more (it runs at 100 Hz in every mission).
+    """
 
     def __init__(
         self, tilt_threshold_rad: float = math.radians(30.0), params: TiltParams | None = None
@@ -67,8 +98,8 @@ class TiltEstimator:
         self.reset()
 
     def reset(self) -> None:
-        self.up = np.array([0.0, 0.0, 1.0])
-        self.gyro_bias = np.zeros(3)
+        self._up: Vec3 = (0.0, 0.0, 1.0)
+        self._bias: Vec3 = (0.0, 0.0, 0.0)
         self._t: float | None = None
         self._initialised = False
         self._above_since: float | None = None
@@ -76,17 +107,27 @@ class TiltEstimator:
         self.n_samples = 0
 
     @property
+    def up(self) -> np.ndarray:
+        """Estimated world up direction in the body frame (unit vector)."""
+        return np.array(self._up)
+
+    @property
+    def gyro_bias(self) -> np.ndarray:
+        """Estimated gyro bias (rad/s, body frame); z is not observable from gravity."""
+        return np.array(self._bias)
+
+    @property
     def tilt_rad(self) -> float:
-        return float(math.acos(max(-1.0, min(1.0, self.up[2]))))
+        return math.acos(max(-1.0, min(1.0, self._up[2])))
 
     def on_imu(self, i: ImuReading) -> float:
-        a = np.asarray(i.accel_mps2, dtype=float)
-        w = np.asarray(i.gyro_radps, dtype=float)
+        a = _vec(i.accel_mps2)
+        w = _vec(i.gyro_radps)
         self.n_samples += 1
-        an = float(np.linalg.norm(a))
+        an = _norm(a)
         if not self._initialised:
             if an > 1e-6:
-                self.up = a / an  # at rest the specific force points up
+                self._up = _div(a, an)  # at rest the specific force points up
             self._initialised = True
             self._t = i.t
             self._rule(i.t)
@@ -95,23 +136,30 @@ class TiltEstimator:
         self._t = i.t
         if dt <= 0 or dt > self.p.max_dt_s:
             dt = 0.0 if dt <= 0 else self.p.max_dt_s
-        err = np.zeros(3)
+        err: Vec3 = (0.0, 0.0, 0.0)
         if an > 1e-6:
             gate = abs(an / GRAVITY - 1.0) / self.p.accel_gate
             weight = max(0.0, 1.0 - gate) if gate < 1.0 else 0.0
-            err = weight * np.cross(a / an, self.up)
-        self.gyro_bias -= self.p.ki * err * dt
-        w_c = w - self.gyro_bias + self.p.kp * err
+            err = _scale(_cross(_div(a, an), self._up), weight)
+        ki, kp = self.p.ki, self.p.kp
+        self._bias = tuple(b - ki * e * dt for b, e in zip(self._bias, err, strict=True))
+        w_c = tuple(wk - b + kp * e for wk, b, e in zip(w, self._bias, err, strict=True))
         # v_dot = v x w for a vector fixed in the world seen from the rotating body; one
         # exact rotation step keeps |up| = 1.
-        theta = float(np.linalg.norm(w_c)) * dt
+        rate = _norm(w_c)
+        theta = rate * dt
         if theta > 1e-12:
-            axis = w_c / np.linalg.norm(w_c)
-            v = self.up
+            axis = _div(w_c, rate)
+            v = self._up
             # rotate v by -theta about axis (Rodrigues)
             c, s = math.cos(-theta), math.sin(-theta)
-            v = v * c + np.cross(axis, v) * s + axis * float(np.dot(axis, v)) * (1 - c)
-            self.up = v / np.linalg.norm(v)
+            along = _dot(axis, v)
+            axv = _cross(axis, v)
+            v = tuple(
+                vk * c + xk * s + ak * along * (1 - c)
+                for vk, xk, ak in zip(v, axv, axis, strict=True)
+            )
+            self._up = _div(v, _norm(v))
         self._rule(i.t)
         return self.tilt_rad
 
@@ -142,8 +190,8 @@ class TiltEstimator:
 
     def yaw_rate_world(self, gyro_radps: tuple[float, float, float]) -> float:
         """Bias-corrected rate about the world vertical (for heading integration)."""
-        w = np.asarray(gyro_radps, dtype=float) - self.gyro_bias
-        return float(np.dot(w, self.up))
+        w = tuple(g - b for g, b in zip(_vec(gyro_radps), self._bias, strict=True))
+        return _dot(w, self._up)
 
     def status(self, t: float) -> dict:
         return {
@@ -152,5 +200,5 @@ class TiltEstimator:
             "above_for_s": 0.0 if self._above_since is None else t - self._above_since,
             "unstable_raw": self.unstable(t),
             "stale": self.stale(t),
-            "gyro_bias_radps": [float(x) for x in self.gyro_bias],
+            "gyro_bias_radps": list(self._bias),
         }

@@ -1,0 +1,86 @@
+"""End-to-end missions in the MuJoCo world, judged by simulation ground truth."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from spibot.experiments.mission import MissionConfig, run_mission
+
+# ship_deck at SS3-SS4 is measured by campaigns (docs/results.md), not asserted per seed.
+TERRAINS = ["flat", "pontoon", "grass", "coastal_mats", "ship_deck_ss2"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", TERRAINS)
+def test_seeded_mission_succeeds_on_every_terrain(scenario):
+    report = run_mission(scenario, seed=1).report
+    assert report["success"], report["failure_reason"]
+    assert report["claimed_success"]
+    assert report["ground_time_s"] is not None and 3.0 < report["ground_time_s"] < 40.0
+    final = report["truth_final"]
+    assert final["target_lift_m"] >= 0.3 and final["target_touching_robot"]
+    # the report's contract keys
+    for key in (
+        "scenario",
+        "seed",
+        "planner",
+        "attempts",
+        "retries",
+        "mission_time_s",
+        "failure_reason",
+        "actions",
+        "trajectory",
+    ):
+        assert key in report
+    traj = report["trajectory"]
+    assert len(traj) >= 10 * report["mission_time_s"] * 0.9  # >= 10 Hz
+    assert {a["action"] for a in report["actions"]} >= {"approaching", "grasping"}
+
+
+def test_same_seed_same_mission():
+    cfg = MissionConfig(max_sim_time_s=45.0)
+    a = run_mission("flat", seed=3, config=cfg).report
+    b = run_mission("flat", seed=3, config=cfg).report
+    assert a["trajectory"] == b["trajectory"]
+    assert a["actions"] == b["actions"]
+
+
+def _kidnap_target_when_grasping(state: dict):
+    """Step hook: as the legs finish closing, the case is snatched away from under them."""
+
+    def callback(world, rec) -> None:
+        if state["done"]:
+            return
+        if rec.grasp_phase == "judging":
+            adr = world.model.jnt_qposadr[world.model.joint("target_root").id]
+            world.data.qpos[adr : adr + 2] += (0.6, 0.0)
+            state["done"] = True
+
+    return callback
+
+
+def test_failed_grasp_leads_to_retry_and_no_false_claim():
+    # The case is moved 0.6 m away as the legs close: they close on nothing, the grasp
+    # check fails from position error, and the robot asks for a retry.
+    state = {"done": False}
+    cfg = MissionConfig(max_sim_time_s=120.0)
+    report = run_mission(
+        "flat", seed=1, config=cfg, on_step=_kidnap_target_when_grasping(state)
+    ).report
+    assert state["done"]
+    sent = [e["sent"] for e in report["robot_events"]]
+    assert "RetryRequest:grasp_failed" in sent
+    assert report["retries"] >= 1
+    assert not (report["claimed_success"] and not report["success"])
+
+
+def test_uneven_landing_tilts_retries_and_succeeds():
+    # The paper's Fig. 5 story: the first landing on a rock tilts the robot past the
+    # threshold, it requests a retry, the drone relands it and the next attempt succeeds.
+    report = run_mission("uneven_landing", seed=1).report
+    assert report["success"], report["failure_reason"]
+    assert report["attempts"] == 2 and report["retries"] == 1
+    assert any(e["sent"] == "RetryRequest:unstable" for e in report["robot_events"])
+    assert math.isfinite(report["ground_time_s"])
