@@ -61,7 +61,12 @@ def run_mission_command(
             on_tick=on_tick,
             frame_callback=recorder.capture if recorder else None,
         )
-        progress.update(task, completed=config.max_sim_time_s, action="done")
+        progress.update(
+            task,
+            total=result.report["sim_time_s"],
+            completed=result.report["sim_time_s"],
+            action="done",
+        )
     report = result.report
     (out / "report.json").write_text(json.dumps(report, indent=1))
     plot_timeline(report, out / "timeline.png")
@@ -72,7 +77,7 @@ def run_mission_command(
         "[green]success[/]" if report["success"] else f"[red]failed[/] ({report['failure_reason']})"
     )
     console.print(
-        f"{scenario} seed {seed} [{planner}]: {verdict}; claimed {report['claimed_success']}; "
+        f"{scenario} seed {seed} ({planner}): {verdict}; claimed {report['claimed_success']}; "
         f"attempts {report['attempts']}; ground time {report['ground_time_s']} s; "
         f"mission time {report['mission_time_s']} s"
     )

@@ -27,9 +27,20 @@ ACTION_COLOURS = {
 }
 
 
+GROUND_ACTIONS = ("stabilizing", "aligning", "approaching", "forward_approaching", "grasping")
+
+
 def _trajectory_arrays(report: dict) -> np.ndarray:
     traj = np.asarray(report.get("trajectory") or [], dtype=float)
     return traj.reshape(-1, 4) if traj.size else np.zeros((0, 4))
+
+
+def ground_window(report: dict, margin_s: float = 3.0) -> tuple[float, float] | None:
+    """From the first ground-phase action to the last one (the part Fig. 5 and 6 show)."""
+    segs = [a for a in report.get("actions", []) if a["action"] in GROUND_ACTIONS + ("retry",)]
+    if not segs:
+        return None
+    return segs[0]["t_start"] - margin_s, segs[-1]["t_end"] + margin_s
 
 
 def plot_timeline(report: dict, path: Path) -> Path:
@@ -55,6 +66,9 @@ def plot_timeline(report: dict, path: Path) -> Path:
             estimate[:, 0], estimate[:, 1], ".", ms=2, color="#444444", label="robot's estimate"
         )
         ax_h.plot(estimate[:, 0], np.degrees(estimate[:, 2]), ".", ms=2, color="#444444")
+    window = ground_window(report)
+    if window is not None:
+        ax_h.set_xlim(*window)
     ax_d.set_ylabel("distance to target [m]")
     ax_h.set_ylabel("heading error [deg]")
     ax_h.set_xlabel("mission time [s]")
@@ -79,6 +93,9 @@ def plot_timeline(report: dict, path: Path) -> Path:
 def plot_trajectory(report: dict, path: Path) -> Path:
     """Robot path in the target's frame, heading arrows, colour by time (the paper's Fig. 6)."""
     traj = _trajectory_arrays(report)
+    window = ground_window(report, margin_s=0.0)
+    if window is not None and len(traj):
+        traj = traj[(traj[:, 0] >= window[0]) & (traj[:, 0] <= window[1])]
     fig, ax = plt.subplots(figsize=(6.5, 6))
     ax.add_patch(
         Rectangle((-0.107, -0.086), 0.214, 0.172, color="#8c564b", alpha=0.6, label="target case")
@@ -104,7 +121,7 @@ def plot_trajectory(report: dict, path: Path) -> Path:
     ax.set_aspect("equal")
     ax.set_xlabel("x in target frame [m]")
     ax.set_ylabel("y in target frame [m]")
-    ax.set_title("Robot trajectory relative to the target")
+    ax.set_title("Robot trajectory relative to the target (ground phases)")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
