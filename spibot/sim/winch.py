@@ -82,6 +82,11 @@ class SimWinch:
         return reading
 
     @property
+    def filtered_load_n(self) -> float:
+        """The low-passed tension the motor current sees (before sensing noise and bias)."""
+        return self._load
+
+    @property
     def tension_n(self) -> float:
         return float(self._sensordata[self._force_adr])
 

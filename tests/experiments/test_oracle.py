@@ -18,7 +18,9 @@ def test_grasp_time_is_the_behaviour_waits():
     b = BehaviourParams()
     assert grasp_time_s(b) == pytest.approx(0.3 + 0.6 + 0.5 + 0.2)
     assert grasp_time_s(b) == pytest.approx(
-        b.stop_before_grasp_s + b.grasp_close_time_s + b.grasp_settle_s
+        b.stop_before_grasp_s
+        + b.grasp_close_time_s
+        + b.grasp_settle_s
         + (b.grasp_confirm_reads - 1) * b.grasp_confirm_interval_s
     )
 
