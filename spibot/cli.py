@@ -211,6 +211,33 @@ def bench(
     run_bench_command(out, rtf_runs=rtf_runs, throughput_missions=throughput_missions)
 
 
+@app.command()
+def robot(
+    hardware_config: Annotated[
+        Path | None, typer.Option("--hardware-config", help="YAML: ports, pins, servo ids.")
+    ] = None,
+    radio: Annotated[str, typer.Option(help="SiK radio serial port or pyserial URL.")] = (
+        "/dev/ttyUSB1"
+    ),
+    planner: Annotated[str, typer.Option(help="affordance | fsm | bt")] = "affordance",
+    log_dir: Annotated[Path, typer.Option(help="Directory for the MCAP logs.")] = Path("logs"),
+    seconds: Annotated[
+        float | None, typer.Option(help="Stop after this long (default: run until Ctrl-C).")
+    ] = None,
+) -> None:
+    """Run the onboard robot loop on the real SPIBOT (Jetson): hardware devices, SiK radio."""
+    from spibot.robot.onboard import run_onboard_hardware
+
+    _check_planner(planner)
+    try:
+        stats = run_onboard_hardware(hardware_config, radio, planner, log_dir, seconds)
+    except ConfigError as error:
+        _fail(str(error))
+    except (OSError, ImportError) as error:
+        _fail(f"cannot open the robot's devices: {error}")
+    typer.echo(f"{stats.ticks} ticks, {stats.overruns} overruns, worst {stats.worst_tick_s:.4f} s")
+
+
 def main() -> None:
     app()
 

@@ -1,0 +1,121 @@
+"""The robot's main loop on the real SPIBOT (Jetson): hardware devices, serial radio, 50 Hz.
+
+The same `RobotRuntime` as in simulation; only the devices (spibot.hardware drivers), the link
+port (the SiK radio on a serial port) and the clock (monotonic wall time) differ. Every tick
+is logged to a crash-safe MCAP file. A tick that overruns is counted, never skipped silently.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from spibot.devices import RadioPort
+from spibot.link.endpoint import LinkEndpoint
+from spibot.logs.mcap_log import McapLog
+from spibot.robot.runtime import RobotDevices, RobotRuntime, RuntimeParams
+
+
+@dataclass
+class LoopStats:
+    ticks: int = 0
+    overruns: int = 0
+    worst_tick_s: float = 0.0
+
+
+def run_onboard(
+    devices: RobotDevices,
+    radio: RadioPort,
+    planner: str = "affordance",
+    params: RuntimeParams | None = None,
+    log_path: Path | None = None,
+    duration_s: float | None = None,
+    clock: Callable[[], float] = time.monotonic,
+    sleep: Callable[[float], None] = time.sleep,
+) -> LoopStats:
+    """Run the robot at params.tick_s until duration_s (None: until interrupted)."""
+    params = params or RuntimeParams()
+    link = LinkEndpoint(radio, "robot")
+    runtime = RobotRuntime(devices, link, planner, params)
+    log = McapLog(log_path) if log_path is not None else None
+    stats = LoopStats()
+    t0 = clock()
+    next_tick = t0
+    try:
+        while duration_s is None or clock() - t0 < duration_s:
+            start = clock()
+            rec = runtime.tick(start - t0)
+            if log is not None:
+                log.write(
+                    "/robot/tick",
+                    rec.t,
+                    {
+                        "mode": rec.mode,
+                        "action": rec.action,
+                        "state": rec.state,
+                        "decision": rec.decision,
+                        "v_mps": rec.v_mps,
+                        "joints": rec.joints,
+                    },
+                )
+                log.write("/robot/readings", rec.t, rec.readings)
+                for fr in link.drain_frames():
+                    log.write(
+                        "/link/robot",
+                        fr.t,
+                        {"direction": fr.direction, "msg_type": fr.msg_type, "hex": fr.data.hex()},
+                    )
+                for name in rec.sent:
+                    if name != "RobotStatus":
+                        log.mark_event(rec.t, "robot_sent", message=name)
+            else:
+                link.drain_frames()
+            stats.ticks += 1
+            elapsed = clock() - start
+            stats.worst_tick_s = max(stats.worst_tick_s, elapsed)
+            next_tick += params.tick_s
+            wait = next_tick - clock()
+            if wait > 0:
+                sleep(wait)
+            else:
+                stats.overruns += 1
+                next_tick = clock()  # do not try to catch up with a burst of ticks
+    finally:
+        if log is not None:
+            log.close()
+    return stats
+
+
+def run_onboard_hardware(
+    hardware_config: Path | None,
+    radio_url: str,
+    planner: str,
+    log_dir: Path,
+    duration_s: float | None = None,
+) -> LoopStats:
+    """Build the real devices and the serial radio, then run the loop (on the Jetson)."""
+    from spibot.hardware.robot_devices import build_robot_devices, load_hardware_config
+    from spibot.link.serial_port import SerialRadioPort
+
+    config = load_hardware_config(hardware_config)
+    hw = build_robot_devices(config)
+    devices = RobotDevices(
+        servos=hw.servo_bus,
+        ranges=[hw.rangefinders["front"], hw.rangefinders["rear"]],
+        force=hw.force,
+        imu=hw.imu,
+    )
+    log_dir.mkdir(parents=True, exist_ok=True)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    try:
+        return run_onboard(
+            devices,
+            SerialRadioPort(radio_url),
+            planner,
+            log_path=log_dir / f"robot-{stamp}.mcap",
+            duration_s=duration_s,
+        )
+    finally:
+        hw.close()

@@ -1,0 +1,70 @@
+"""The onboard loop runs the same runtime against any devices: here fakes and a loop:// radio."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from spibot.devices import ForceReading, ImuReading, RangeReading
+from spibot.link.serial_port import SerialRadioPort
+from spibot.logs.mcap_log import read_log
+from spibot.robot.onboard import run_onboard
+from spibot.robot.runtime import RobotDevices
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+    def sleep(self, dt: float) -> None:
+        self.now += dt
+
+
+class FakeServos:
+    def __init__(self) -> None:
+        self.moves: list[tuple[np.ndarray, float]] = []
+
+    def move(self, positions_rad, move_time_s):
+        self.moves.append((np.asarray(positions_rad), move_time_s))
+
+    def read_positions(self):
+        return self.moves[-1][0] if self.moves else None
+
+
+class Sensor:
+    def __init__(self, clock, make):
+        self.clock, self.make = clock, make
+
+    def read(self):
+        return self.make(self.clock())
+
+
+def test_onboard_loop_ticks_at_50_hz_commands_servos_and_logs(tmp_path):
+    clock = FakeClock()
+    servos = FakeServos()
+    devices = RobotDevices(
+        servos=servos,
+        ranges=[
+            Sensor(clock, lambda t: RangeReading(t, "front", 0.9)),
+            Sensor(clock, lambda t: RangeReading(t, "rear", 0.9)),
+        ],
+        force=Sensor(clock, lambda t: ForceReading(t, 15000)),  # hanging
+        imu=Sensor(clock, lambda t: ImuReading(t, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0))),
+    )
+    radio = SerialRadioPort("loop://")
+    stats = run_onboard(
+        devices,
+        radio,
+        log_path=tmp_path / "robot.mcap",
+        duration_s=2.0,
+        clock=clock,
+        sleep=clock.sleep,
+    )
+    assert 99 <= stats.ticks <= 101 and stats.overruns == 0
+    assert len(servos.moves) == stats.ticks
+    assert all(m[0].shape == (12,) for m in servos.moves)
+    topics = [topic for topic, _, _ in read_log(tmp_path / "robot.mcap")]
+    assert topics.count("/robot/tick") == stats.ticks
+    assert "/link/robot" in topics  # heartbeats and status went out as MAVLink frames
