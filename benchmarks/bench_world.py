@@ -8,8 +8,10 @@ default 60 s). Reports, per scenario, the median over `--runs` identical seeded 
 - rtf_cpu: simulated seconds per process CPU second (time.process_time), the figure of merit;
 - the share of (wall) time spent in mj_step, in the rest of SimWorld.step (sensors, winch,
   drone, deck, camera model) and outside it (robot runtime, drone manager, link, report);
-- mj_step cost per physics step and the rtf it alone would allow;
-- MuJoCo contact counts (data.ncon; all, and those with the terrain geom), sampled at 10 Hz.
+- mj_step cost per physics step (whole run, and while the robot is on the ground) and the rtf
+  it alone would allow;
+- MuJoCo contact counts (data.ncon; all, and those with the terrain geom) while the robot is
+  on the ground (runtime mode GROUND), sampled every 5th tick.
 
     .venv/bin/python benchmarks/bench_world.py [--out runs/bench/world.json] [--runs 3]
 """
@@ -27,6 +29,7 @@ import mujoco
 import numpy as np
 
 from spibot.experiments.mission import MissionConfig, run_mission
+from spibot.robot.runtime import Mode
 from spibot.sim.world import SimWorld
 
 SCENARIOS = ("flat", "pontoon", "grass", "coastal_mats", "ship_deck")
@@ -69,8 +72,19 @@ def run_once(scenario: str, seed: int, sim_time_s: float) -> dict:
     timers = _Timers()
     ncon: list[int] = []
     ncon_terrain: list[int] = []
+    ticks = [0]
+    ground = {"mj_s": 0.0, "steps": 0, "last_mj_s": 0.0}
 
-    def sample_contacts(world: SimWorld) -> None:
+    def sample_contacts(world: SimWorld, rec) -> None:
+        ticks[0] += 1
+        mj_tick = timers.mj_s - ground["last_mj_s"]  # mj_step time of the tick just run
+        ground["last_mj_s"] = timers.mj_s
+        if rec.mode != Mode.GROUND:
+            return
+        ground["mj_s"] += mj_tick
+        ground["steps"] += world.n_substeps
+        if ticks[0] % 5:
+            return
         d = world.data
         ncon.append(int(d.ncon))
         terrain = world.model.geom("terrain").id if _has_geom(world, "terrain") else -1
@@ -79,9 +93,7 @@ def run_once(scenario: str, seed: int, sim_time_s: float) -> dict:
     config = MissionConfig(max_sim_time_s=sim_time_s)
     with _instrumented(timers):
         cpu0, wall0 = time.process_time(), time.perf_counter()
-        report = run_mission(
-            scenario, seed, config=config, frame_callback=sample_contacts, frame_period_s=0.1
-        ).report
+        report = run_mission(scenario, seed, config=config, on_step=sample_contacts).report
         cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     sim = float(report["sim_time_s"])
     mj_us = 1e6 * timers.mj_s / max(timers.mj_calls, 1)
@@ -95,12 +107,12 @@ def run_once(scenario: str, seed: int, sim_time_s: float) -> dict:
         "world_python_share": (timers.world_s - timers.mj_s) / wall,
         "outside_world_share": (wall - timers.world_s) / wall,
         "mj_step_us": mj_us,
+        "mj_step_us_on_ground": 1e6 * ground["mj_s"] / max(ground["steps"], 1),
         "rtf_mj_step_only": 1e6 * (sim / max(timers.mj_calls, 1)) / mj_us,
         "python_us_per_tick": 1e6 * (wall - timers.mj_s) / (sim / 0.02),
-        "ncon_mean": float(np.mean(ncon)) if ncon else 0.0,
-        "ncon_max": max(ncon, default=0),
-        "ncon_terrain_mean": float(np.mean(ncon_terrain)) if ncon_terrain else 0.0,
-        "ncon_terrain_max": max(ncon_terrain, default=0),
+        "ncon_ground_mean": float(np.mean(ncon)) if ncon else 0.0,
+        "ncon_ground_max": max(ncon, default=0),
+        "ncon_terrain_ground_mean": float(np.mean(ncon_terrain)) if ncon_terrain else 0.0,
         "success": report["success"],
         "ground_phase_s": report["ground_phase_s"],
     }
@@ -122,7 +134,7 @@ def main() -> None:
     results = {}
     print(
         f"{'scenario':>13} {'rtf/core':>8} {'mj_step':>8} {'world py':>8} {'outside':>8} "
-        f"{'mj us':>6} {'mj-only':>7} {'py us/tick':>10} {'ncon':>5} {'max':>4} {'terr':>5}"
+        f"{'mj us':>6} {'ground':>6} {'mj-only':>7} {'py us/tick':>10} {'ncon':>5} {'max':>4} {'terr':>5}"
     )
     for scenario in args.scenarios:
         runs = [run_once(scenario, args.seed, args.sim_time) for _ in range(args.runs)]
@@ -135,9 +147,10 @@ def main() -> None:
         print(
             f"{scenario:>13} {med['rtf_cpu']:7.1f}x {med['mj_step_share']:8.0%} "
             f"{med['world_python_share']:8.0%} {med['outside_world_share']:8.0%} "
-            f"{med['mj_step_us']:6.1f} {med['rtf_mj_step_only']:6.1f}x "
-            f"{med['python_us_per_tick']:10.0f} {med['ncon_mean']:5.1f} "
-            f"{runs[0]['ncon_max']:4d} {med['ncon_terrain_mean']:5.1f}"
+            f"{med['mj_step_us']:6.1f} {med['mj_step_us_on_ground']:6.1f} "
+            f"{med['rtf_mj_step_only']:6.1f}x "
+            f"{med['python_us_per_tick']:10.0f} {med['ncon_ground_mean']:5.1f} "
+            f"{runs[0]['ncon_ground_max']:4d} {med['ncon_terrain_ground_mean']:5.1f}"
         )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     payload = {

@@ -28,7 +28,12 @@ class GraspCheckParams(BaseModel):
         "~15-30 deg shortfall of a leg on the case.",
     )
     min_stalled_legs: int = Field(
-        4, ge=1, le=6, description="Legs that must press on the case (paper: grasp with six)."
+        6,
+        ge=1,
+        le=6,
+        description="Legs that must press on the case: all six (paper: 'grasp the target "
+        "securely with all six legs'). With 4 of 6 the robot also 'confirmed' grasps of a "
+        "case several cm off-centre, which then tipped out of the legs on lift-off.",
     )
 
 

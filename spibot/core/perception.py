@@ -284,10 +284,8 @@ class SimulatedTargetDetector:
 
     def _in_image(self, uv: np.ndarray) -> bool:
         w, h = self.params.image_size_px
-        return bool(
-            np.all(np.isfinite(uv))
-            and np.all((uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h))
-        )
+        # On floats (a handful of points); NaN fails every comparison, +-inf fails a bound.
+        return all(0 <= u < w and 0 <= v < h for u, v in uv.tolist())
 
     def _back_project(
         self, r_wc: np.ndarray, c: np.ndarray, uv: np.ndarray, z_plane: float

@@ -65,7 +65,16 @@ class BehaviourParams(BaseModel):
         "~1 rad in 0.2 s at the servo's speed, far past the stall threshold.",
     )
     grasp_max_tries: int = Field(
-        1, ge=1, description="Closing strokes before the grasp counts as failed (then retry)."
+        2,
+        ge=1,
+        description="Closing strokes per landing before the grasp counts as failed (then "
+        "retry); between strokes the robot backs off and comes over the case again.",
+    )
+    grasp_backoff_s: float = Field(
+        1.5, ge=0, description="How long to walk back after an off-centre grasp."
+    )
+    grasp_backoff_speed_mps: float = Field(
+        0.15, gt=0, description="Backing-off speed (0.22 m back: the case leaves the sensors)."
     )
     stop_before_grasp_s: float = Field(
         0.3, ge=0, description="Let the gait settle into the open stance before closing."
@@ -102,6 +111,7 @@ class Behaviours:
         self.p = params or BehaviourParams()
         self.gait = TripodGait(self.p.gait)
         self.grasp: GraspProgress | None = None
+        self.grasp_attempts = 0  # closing strokes since the last landing
         self._last_action: Action | None = None
         self._held_heading_joints: np.ndarray | None = None
 
@@ -118,8 +128,10 @@ class Behaviours:
         return self.p.turn_gain_per_s * heading
 
     def reset(self) -> None:
+        """A new landing: fresh gait, no grasp in progress, grasp attempts counted anew."""
         self.gait.reset()
         self.grasp = None
+        self.grasp_attempts = 0
         self._last_action = None
 
     # -- the actions -----------------------------------------------------------------------
@@ -173,6 +185,7 @@ class Behaviours:
         if g.phase == "settle":
             if t - g.t_phase >= p.stop_before_grasp_s:
                 g.phase, g.t_phase, g.tries = "closing", t, g.tries + 1
+                self.grasp_attempts += 1
                 g.history.append(f"close@{t:.2f}")
                 return BehaviourCommand(closed, p.grasp_close_time_s)
             return BehaviourCommand(open_stance, p.posture_move_time_s)
@@ -199,13 +212,21 @@ class Behaviours:
                     return BehaviourCommand(closed, p.grasp_close_time_s)
             if g.result.confirmed and g.reads >= p.grasp_confirm_reads:
                 g.phase = "holding"
-            elif g.tries < p.grasp_max_tries:
-                g.phase, g.t_phase = "settle", t  # reopen and try again
-                return BehaviourCommand(open_stance, p.posture_move_time_s)
+            elif self.grasp_attempts < p.grasp_max_tries:
+                # Not all legs on the case: it sits off-centre (the robot cannot step sideways).
+                # Open, back off and let the planner bring the robot over it again.
+                g.phase = "backoff"
+                self.gait.reset()
             else:
                 g.phase = "failed"
             g.history.append(f"{g.phase}@{t:.2f}")
             g.t_phase = t
+        if g.phase == "backoff":
+            if t - g.t_phase < p.grasp_backoff_s:
+                return self._walk(-p.grasp_backoff_speed_mps, 0.0)
+            # Still over the case after backing off: close again from here.
+            self.grasp = GraspProgress(t_start=t, t_phase=t)
+            return BehaviourCommand(open_stance, p.posture_move_time_s)
         if g.phase == "failed":
             return BehaviourCommand(open_stance, p.posture_move_time_s)
         return BehaviourCommand(closed, p.grasp_close_time_s)  # holding

@@ -48,30 +48,32 @@ def test_same_seed_same_mission():
 
 
 def _kidnap_target_when_grasping(state: dict):
-    """Step hook: as the legs finish closing, the case is snatched away from under them."""
+    """Step hook: each time the legs finish closing, the case is snatched from under them."""
 
     def callback(world, rec) -> None:
-        if state["done"]:
-            return
-        if rec.grasp_phase == "judging":
+        judging = rec.grasp_phase == "judging"
+        if judging and not state["was_judging"]:
             adr = world.model.jnt_qposadr[world.model.joint("target_root").id]
             world.data.qpos[adr : adr + 2] += (0.6, 0.0)
-            state["done"] = True
+            state["kidnaps"] += 1
+        state["was_judging"] = judging
 
     return callback
 
 
-def test_failed_grasp_leads_to_retry_and_no_false_claim():
-    # The case is moved 0.6 m away as the legs close: they close on nothing, the grasp
-    # check fails from position error, and the robot asks for a retry.
-    state = {"done": False}
-    cfg = MissionConfig(max_sim_time_s=120.0)
+def test_failed_grasp_backs_off_then_retries_and_never_claims_success():
+    # The legs close on nothing (the case is moved 0.6 m away as they close): the grasp
+    # check fails from position error; the robot backs off and comes over the case again;
+    # when that grasp fails too it asks the drone for a retry.
+    state = {"kidnaps": 0, "was_judging": False}
+    cfg = MissionConfig(max_sim_time_s=110.0)
     report = run_mission(
         "flat", seed=1, config=cfg, on_step=_kidnap_target_when_grasping(state)
     ).report
-    assert state["done"]
+    assert state["kidnaps"] >= 2
     sent = [e["sent"] for e in report["robot_events"]]
     assert "RetryRequest:grasp_failed" in sent
+    assert "GraspConfirmed" not in sent[: sent.index("RetryRequest:grasp_failed")]
     assert report["retries"] >= 1
     assert not (report["claimed_success"] and not report["success"])
 

@@ -27,7 +27,9 @@ def _vec(v) -> Vec3:
 
 
 def _dot(a: Vec3, b: Vec3) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    # numpy's dot (BLAS, fused multiply-adds), not a + b + c: keeps the estimate bit-identical
+    # to the plain numpy version, so seeded missions do not change.
+    return float(np.dot(a, b))
 
 
 def _norm(a: Vec3) -> float:
@@ -87,7 +89,8 @@ class TiltEstimator:
     """Up vector in the body frame from accel + gyro; tilt angle; instability rule.
 
     The vectors are kept as float triples: one update is a few dozen flops, and numpy's
-    per-call overhead on 3-vectors would cost ~10x more (it runs at 100 Hz in every mission).
+    per-call overhead on 3-vectors costs several times more (it runs at 100 Hz in every
+    mission). Dot products still use np.dot, so the numbers are those of the numpy version.
     """
 
     def __init__(
