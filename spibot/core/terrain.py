@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, QhullError
 
 TerrainKind = Literal["flat", "grass", "coastal_mats", "pontoon", "ship_deck"]
 TERRAIN_KINDS: tuple[str, ...] = ("flat", "grass", "coastal_mats", "pontoon", "ship_deck")
@@ -375,7 +375,14 @@ def resting_tilt_rad(
     pts = np.column_stack([px.ravel(), py.ravel(), pz.ravel()])
     if np.ptp(pts[:, 2]) < 1e-9:
         return 0.0
-    hull = ConvexHull(pts)
+    try:
+        hull = ConvexHull(pts)
+    except QhullError:
+        # All points in one plane (e.g. one flat, tilted mat): the plate rests on that plane.
+        a = np.column_stack([pts[:, 0], pts[:, 1], np.ones(len(pts))])
+        (gx, gy, _), *_ = np.linalg.lstsq(a, pts[:, 2], rcond=None)
+        return float(np.arctan(np.hypot(gx, gy)))
+
     # The hull's upper surface at (x, y) is the lowest of the upper facets' planes there.
     best_z, best_normal = np.inf, np.array([0.0, 0.0, 1.0])
     for eq in hull.equations:  # n . p + d = 0, n outward

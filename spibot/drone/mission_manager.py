@@ -469,6 +469,19 @@ class MissionManager:
             return True
         return False
 
+    def _lift_speed(self) -> float:
+        """Reel in fast while the wire is surely slack, slowly where it will come taut.
+
+        A stiff steel wire snatched taut at the lift speed jerks robot and case apart
+        (seen in simulation: ~80 N spikes on lift-off, the case tipped out of the legs).
+        """
+        assert self._touchdown_m is not None and self._levels is not None
+        load = self._filter.value or 0.0
+        near_taut = self._paid < self._touchdown_m + self.p.takeup_zone_m
+        if near_taut and load < self.p.climb_taut_fraction * self._levels.hanging_n:
+            return self.p.takeup_speed_mps
+        return self.p.lift_speed_mps
+
     def _climb_once_taut(self) -> None:
         """Climb while reeling in, once the winch has taken up the slack.
 
@@ -478,7 +491,9 @@ class MissionManager:
         """
         if self._climb_xy is None or self._levels is None or self._filter.value is None:
             return
-        if self._filter.value >= self.p.climb_taut_fraction * self._levels.hanging_n:
+        # Climb only once the case is off the ground too (robot + case weight on the wire):
+        # climbing on a wire that has just come taut snatched the case out of the legs.
+        if self._filter.value >= self._levels.target_above_n:
             self.flight.goto(*self._climb_xy, self.p.hover_altitude_m + self.p.lift_climb_m)
             self._climb_xy = None
 
@@ -488,7 +503,7 @@ class MissionManager:
             self._command(0.0)
             return
         self._climb_once_taut()
-        self._command(-self.p.lift_speed_mps)
+        self._command(-self._lift_speed())
         clear_m = max(self._stow_m or 0.0, self._touchdown_m - self.p.verify_height_m)
         if self._paid > clear_m + self.p.length_tolerance_m:
             return

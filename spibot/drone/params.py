@@ -96,6 +96,18 @@ class DroneMissionParams(BaseModel):
         "(seen in simulation at SS3), which the wire and winch take (the 51.5 N design load "
         "is 19 % of the winch's 275 N stall tension).",
     )
+    takeup_zone_m: float = Field(
+        0.15,
+        ge=0,
+        description="Within this much line of the touchdown length the wire may come taut: "
+        "reel in at the take-up speed there until it carries the robot (est.).",
+    )
+    takeup_speed_mps: float = Field(
+        0.03,
+        gt=0,
+        description="Slow take-up of the last slack: a stiff wire snatched at 0.09 m/s gave "
+        "~80 N spikes on lift-off in simulation (est.).",
+    )
     climb_taut_fraction: float = Field(
         0.5,
         gt=0,

@@ -46,6 +46,9 @@ class MissionConfig(BaseModel):
     success_lift_m: float = Field(
         0.3, gt=0, description="Ground-truth success: case bottom this high above the surface."
     )
+    success_hold_s: float = Field(
+        1.0, gt=0, description="Ground truth is watched this long after the drone finishes."
+    )
     reeled_in_m: float = Field(
         0.3, gt=0, description="Ground-truth success: at most this much line still paid out."
     )
@@ -68,6 +71,18 @@ def _segments(labels: list[tuple[float, str, int]], t_end: float) -> list[dict]:
             out[-1]["t_end"] = t
         out.append({"action": label, "t_start": t, "t_end": t_end, "attempt": attempt})
     return out
+
+
+def _held_and_lifted(world: SimWorld, cfg: MissionConfig) -> tuple[bool, bool]:
+    touching = False
+    lifted = True
+    for _ in range(round(cfg.success_hold_s / 0.02)):
+        world.winch.set_line_speed(0.0)
+        world.step()
+        truth = world.truth()
+        touching = touching or truth.target_touching_robot
+        lifted = lifted and truth.target_lift_m >= cfg.success_lift_m
+    return touching and lifted, lifted
 
 
 def _label(mode: str, action: str) -> str:
@@ -225,10 +240,11 @@ def run_mission(
                 on_step(world, rec)  # tests and tools: the world and the robot's tick record
             if drone.done:
                 break
-        truth = world.truth()
         # Ground truth, after the drone says it is done: is the case up, held and reeled in?
-        held = truth.target_touching_robot
-        lifted = truth.target_lift_m >= cfg.success_lift_m
+        # Watched over a short hold (the winch stopped): a single instant can miss the leg
+        # contacts of a case that is held, or catch one that is falling out.
+        held, lifted = _held_and_lifted(world, cfg)
+        truth = world.truth()
         reeled = truth.paid_out_m <= cfg.reeled_in_m
         success = bool(held and lifted and reeled)
         summary = drone.summary()

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from spibot.core.actions import Action
@@ -250,6 +249,3 @@ class RobotRuntime:
         label = "retrieving" if self.mode == Mode.RETRIEVING else str(action)
         self.link.send(RobotStatus(label, str(self.estimator.load_state(t)), tilt), t)
         sent.append("RobotStatus")
-
-    def positions_array(self) -> np.ndarray | None:
-        return self.devices.servos.read_positions()

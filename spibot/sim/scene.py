@@ -142,6 +142,12 @@ def _common_parts(options: SceneOptions, ground_z: float) -> tuple[list[str], li
         '<geom name="drone_frame" type="box" size="0.20 0.25 0.04" contype="0" conaffinity="0" '
         'group="2" rgba="0.2 0.2 0.2 0.6"/>'
         '<site name="winch" pos="0 0 -0.05" size="0.01"/>'
+        # The stowage cradle under the winch: reeled in, the top plate is pulled against it
+        # (paper: the robot is fitted beneath the drone). Its face is 0.148 m below the winch
+        # site, 2 mm above the top plate at the 0.15 m stowed wire: the stowed robot hangs
+        # level in it and cannot swing (a dangling robot on a short wire swung the case out).
+        '<geom name="drone_cradle" type="box" size="0.09 0.07 0.005" pos="0 0 -0.193" '
+        'contype="0" conaffinity="1" rgba="0.3 0.3 0.3 1"/>'
         # The drone's downward camera (perception model: 80 deg diagonal at 4:3 -> ~67 deg
         # vertical); it looks along the drone's -z.
         '<camera name="drone_cam" pos="0.12 0 -0.06" xyaxes="0 -1 0 -1 0 0" fovy="67"/>'

@@ -17,7 +17,9 @@ import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.core.deck_motion import rotation_matrix
 from spibot.core.faults import SensorFaults
+from spibot.core.leg_geometry import JOINT_NAMES
 from spibot.core.perception import PerceptionTruth, PlanarPose
 from spibot.core.postures import Posture, posture_joints
 from spibot.core.scenarios import EpisodeSpec
@@ -154,7 +156,7 @@ class SimWorld:
         self._hang_robot(landing.yaw)
         self.servos = SimServoBus(m, d)
         stabilizing = posture_joints(Posture.STABILIZING)
-        for i, name in enumerate(_joint_names()):
+        for i, name in enumerate(JOINT_NAMES):
             d.qpos[m.jnt_qposadr[m.joint(name).id]] = stabilizing[i]
         mujoco.mj_forward(m, d)
         self.servos.reset(stabilizing)
@@ -283,8 +285,6 @@ class SimWorld:
         if self.deck is None:
             return float(self.terrain.height_at(x, y))
         pos, rpy = self.deck.pose(self.data.time)
-        from spibot.core.deck_motion import rotation_matrix
-
         rot = rotation_matrix(rpy)
         local = rot.T @ (np.array([x, y, 0.0]) - pos)
         surface_local = np.array(
@@ -332,12 +332,6 @@ class SimWorld:
     @property
     def rangefinders(self) -> list:
         return [self.sensors.us_front, self.sensors.us_rear]
-
-
-def _joint_names() -> tuple[str, ...]:
-    from spibot.core.leg_geometry import JOINT_NAMES
-
-    return tuple(JOINT_NAMES)
 
 
 def _wrap(a: float) -> float:
