@@ -31,11 +31,16 @@ def test_tether_holds_the_hanging_robot_and_goes_slack_after_touchdown():
     world = SimWorld(sample_episode("flat", 2))
     m = world.model
     robot_mass = m.body_subtreemass[m.body("spibot").id]
+    # Lower the robot 0.6 m below the stowage cradle, stop, let it settle, then weigh it.
+    world.winch.set_line_speed(0.1)
+    for _ in range(300):
+        world.step()
+    world.winch.set_line_speed(0.0)
     tensions = []
-    for _ in range(250):  # 5 s hanging under the drone
+    for _ in range(300):
         world.step()
         tensions.append(world.winch.filtered_load_n)  # instantaneous limit force chatters
-    mean = np.mean(tensions[100:])  # after the first drop onto the wire settles
+    mean = np.mean(tensions[150:])
     assert mean == pytest.approx(robot_mass * G, rel=0.1)
     # Pay out far more line than the drop: the robot lands and the wire goes slack.
     world.winch.set_line_speed(world.winch.no_load_speed_mps)
