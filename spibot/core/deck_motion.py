@@ -48,7 +48,7 @@ def _dof(amp: float, period: float, deg: bool = False) -> DofMotion:
     return DofMotion(amplitude=float(np.deg2rad(amp)) if deg else amp, period_s=period)
 
 
-# Presets (est.; reasons in docs/params/world.md). Heave amplitude for ship decks is
+# Presets (est.; reasons in docs/parameters.md). Heave amplitude for ship decks is
 # sqrt(2) * Hs / 4 (the single sine with the sea's RMS) at mid-range Hs and heave RAO ~1;
 # roll/pitch chosen inside the reference's 10-20 m vessel ranges (roll 2-10 deg, pitch 1-5 deg,
 # periods 4-10 s); pontoon from a large moored lake pontoon in wind chop (Hs ~0.1 m, T ~2-3 s).
@@ -105,7 +105,7 @@ class DeckMotionParams(BaseModel):
     sea_state: SeaState = Field(
         "SS0",
         description="WMO sea state SS0..SS4 (ship deck presets) or 'pontoon' (lake pontoon); "
-        "SS0 = no motion (land). Presets: docs/params/world.md.",
+        "SS0 = no motion (land). Presets: docs/parameters.md.",
     )
     surge: DofMotion | None = Field(None, description="Override of the preset (m).")
     sway: DofMotion | None = Field(None, description="Override of the preset (m).")

@@ -59,7 +59,7 @@ class ForceSensorParams(BaseModel):
         le=1,
         description="Fraction of the tether tension carried by the FSR's active area (a 1:20 "
         "lever / parallel elastomer pad; design choice so 2 kg and 3 kg hanging land near 1 N "
-        "and 1.5 N, the steep part of the divider curve; see docs/params/sensors.md).",
+        "and 1.5 N, the steep part of the divider curve; see docs/parameters.md).",
     )
     r_open_ohm: float = Field(
         10e6, gt=0, description="Unloaded resistance (FSR402 sheet: >10 MOhm)."

@@ -1,7 +1,7 @@
 """SPIBOT leg geometry: dimensions of the 2-DOF legs and their forward kinematics (pure numpy).
 
 The same numbers are written into `spibot/sim/assets/spibot/spibot.xml`; a test checks that the
-MuJoCo model and these functions agree. Every dimension and its reason is in docs/params/robot.md.
+MuJoCo model and these functions agree. Every dimension and its reason is in docs/parameters.md.
 
 Joint conventions (body frame: x forward, y left, z up; joint zero = servo centre, 500 units):
 - `<leg>_coxa`: yaw about body z; 0 = the leg's home yaw (JetHexa: +-45, +-90, +-135 deg);

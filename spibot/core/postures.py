@@ -9,7 +9,7 @@ horizontal, tibia vertical; negative closes the legs inward under the body):
   with up to the stall torque);
 - release: slightly wider than open, lets go of the case while the body stays above it;
 - stowed: legs folded under the body for reeling in/under the drone.
-Heights on flat ground and reasons: docs/params/robot.md.
+Heights on flat ground and reasons: docs/parameters.md.
 """
 
 from __future__ import annotations

@@ -48,7 +48,7 @@ TIE_BREAK_ORDER: tuple[Action, ...] = (
 )
 TIE_EPS = 1e-12
 
-# Defaults derived by `spibot.core.precedence.derive_defaults()` (see docs/params/selection.md).
+# Defaults derived by `spibot.core.precedence.derive_defaults()` (see docs/parameters.md).
 DEFAULT_C_A = 5.5
 DEFAULT_C_D = 0.5
 DEFAULT_T_D_M = 0.25

@@ -177,7 +177,7 @@ class WindField:
 
 
 class DroneHoverParams(BaseModel):
-    """A hovering multirotor's position loop and drag (all est.; docs/params/world.md)."""
+    """A hovering multirotor's position loop and drag (all est.; docs/parameters.md)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 

@@ -5,7 +5,7 @@ no threads, sleeps or wall clock. It only talks to the device protocols of `spib
 (Winch, DroneFlight, TargetDetector) and to the robot through mission-level messages over a
 `RobotLink`, so the same code runs against the simulation and on a companion computer.
 
-States (see docs/params/drone.md for the diagram and the reasons):
+States (see docs/parameters.md for the diagram and the reasons):
 GOTO_DROP -> CALIB_LOWER -> CALIBRATE -> LOWER -> PAY_SLACK -> GROUND
 GROUND --GraspConfirmed--> LIFT --verified--> STOW -> SUCCEEDED
 GROUND --RetryRequest / link loss / ground timeout--> RETRACT [-> LINK_WAIT] -> REPOSITION -> LOWER

@@ -1,7 +1,7 @@
 """Parameters of the drone-side mission manager (winch sizing, thresholds, timeouts).
 
 Defaults trace to ../shared/reference/*.md (HW = hardware.md, LINK = link.md) or the paper;
-"(est.)" marks an engineering choice, explained in docs/params/drone.md.
+"(est.)" marks an engineering choice, explained in docs/parameters.md.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """App messages <-> standard MAVLink 2 messages (pymavlink common dialect).
 
-Mapping (documented in docs/params/link.md):
+Mapping (documented in docs/parameters.md):
 - TargetPose      -> LANDING_TARGET (149), frame MAV_FRAME_BODY_FRD, type VISION_FIDUCIAL,
                      position_valid=1, time_usec = t_capture. Robot frame is x fwd, y left,
                      z up (FLU); FRD is x fwd, y right, z down: x_frd = x, y_frd = -y,

@@ -1,7 +1,7 @@
 <!--
   SPIBOT: the drone-tethered hexapod mobile gripper (Kang et al., ICRA 2025), simulated.
   Robot file only (menagerie style): scenes in spibot/sim/scene.py include it.
-  Every dimension, mass and contact parameter and its reason: docs/params/robot.md.
+  Every dimension, mass and contact parameter and its reason: docs/parameters.md.
   Numbers shared with the pure code live in spibot/core/leg_geometry.py (a test checks they agree).
 
   Body frame: x forward, y left, z up; origin at the body box centre.
