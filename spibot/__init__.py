@@ -1,3 +1,9 @@
 """spibot: the SPIBOT drone-tethered hexapod gripper - robot stack, drone mission, link, sim."""
 
+import os
+
+# MuJoCo picks its OpenGL backend when it is first imported: default to headless EGL (the
+# mission video renders offscreen); a user with a display may set MUJOCO_GL=glfw.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 __version__ = "0.1.0"

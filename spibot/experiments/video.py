@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import imageio.v2 as imageio
+import mujoco
+import numpy as np
 
-import imageio.v2 as imageio  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from spibot.sim.world import SimWorld  # noqa: E402
+from spibot.sim.world import SimWorld
 
 
 class MissionVideo:

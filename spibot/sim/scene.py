@@ -150,7 +150,7 @@ def _common_parts(options: SceneOptions, ground_z: float) -> tuple[list[str], li
         'contype="0" conaffinity="1" rgba="0.3 0.3 0.3 1"/>'
         # The drone's downward camera (perception model: 80 deg diagonal at 4:3 -> ~67 deg
         # vertical); it looks along the drone's -z.
-        '<camera name="drone_cam" pos="0.12 0 -0.06" xyaxes="0 -1 0 -1 0 0" fovy="67"/>'
+        '<camera name="drone_cam" pos="0.22 0 -0.06" xyaxes="0 -1 0 1 0 0" fovy="67"/>'
         "</body>"
     )
     worldbody = [light, target, drone] if options.with_target else [light, drone]
