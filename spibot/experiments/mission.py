@@ -201,20 +201,7 @@ def run_mission(
                     log.write("/robot/estimator", t, robot.estimator.status(t))
                     log.write("/drone/state", t, {"phase": str(phase), "attempt": drone.attempt})
             if log is not None:
-                log.write(
-                    "/robot/tick",
-                    t,
-                    {
-                        "mode": rec.mode,
-                        "action": rec.action,
-                        "state": rec.state,
-                        "decision": rec.decision,
-                        "v_mps": rec.v_mps,
-                        "omega_radps": rec.omega_radps,
-                        "joints": rec.joints,
-                    },
-                )
-                log.write("/robot/readings", t, rec.readings)
+                rec.log_to(log)
                 for link_name, endpoint in (("robot", robot_link), ("drone", drone_link)):
                     for fr in endpoint.drain_frames():
                         log.write(

@@ -48,19 +48,7 @@ def run_onboard(
             start = clock()
             rec = runtime.tick(start - t0)
             if log is not None:
-                log.write(
-                    "/robot/tick",
-                    rec.t,
-                    {
-                        "mode": rec.mode,
-                        "action": rec.action,
-                        "state": rec.state,
-                        "decision": rec.decision,
-                        "v_mps": rec.v_mps,
-                        "joints": rec.joints,
-                    },
-                )
-                log.write("/robot/readings", rec.t, rec.readings)
+                rec.log_to(log)
                 for fr in link.drain_frames():
                     log.write(
                         "/link/robot",

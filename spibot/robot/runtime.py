@@ -38,6 +38,7 @@ from spibot.link.app_messages import (
     StartMission,
     TargetPose,
 )
+from spibot.logs.mcap_log import McapLog
 from spibot.robot.behaviours import BehaviourParams, Behaviours
 
 
@@ -89,6 +90,24 @@ class TickRecord:
     received: list[str]
     readings: dict
     grasp_phase: str | None = None
+
+    def log_to(self, log: McapLog) -> None:
+        """The tick's decision and the device readings behind it, on their MCAP topics."""
+        log.write(
+            "/robot/tick",
+            self.t,
+            {
+                "mode": self.mode,
+                "action": self.action,
+                "state": self.state,
+                "decision": self.decision,
+                "v_mps": self.v_mps,
+                "omega_radps": self.omega_radps,
+                "joints": self.joints,
+                "grasp_phase": self.grasp_phase,
+            },
+        )
+        log.write("/robot/readings", self.t, self.readings)
 
 
 class RobotRuntime:
