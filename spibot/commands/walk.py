@@ -85,10 +85,12 @@ def run_walk(
     servo_substeps: how many times per 20 ms tick the servo ramp is written to the actuators
     (10 = every physics step; 2 is indistinguishable in the gait and twice as fast).
     """
+    gait = TripodGait(gait_params)
+    if terrain not in scene.scenario_names():
+        return _walk_in_world(terrain, v, omega, seconds, seed, gait)
     # No target case and a long slack tether: this measures walking only (the robot alone).
     model = scene.load_model(terrain, seed, {"with_target": False, "tether_length_m": 100.0})
     data = mujoco.MjData(model)
-    gait = TripodGait(gait_params)
     bus = SimServoBus(model, data)
     tick = gait.params.tick_s
     steps = round(tick / model.opt.timestep)
@@ -119,6 +121,63 @@ def run_walk(
             measured_from = data.time
         bus.move(gait.step(v, omega), tick)
         advance()
+        if k % PROBE_EVERY == 0 or k == n_ticks - 1:
+            probe.update()
+    duration = data.time - measured_from
+    v_clip, w_clip = clip_command(v, omega, gait.params)
+    return {
+        "terrain": terrain,
+        "seed": seed,
+        "commanded_v_mps": v,
+        "commanded_omega_radps": omega,
+        "clipped_v_mps": v_clip,
+        "clipped_omega_radps": w_clip,
+        "seconds": seconds,
+        "measured_s": duration,
+        "forward_speed_mps": probe.forward_m / duration,
+        "yaw_rate_radps": probe.yaw_change_rad / duration,
+        "lateral_drift_m": probe.lateral_m,
+        "max_tilt_deg": float(np.rad2deg(probe.max_tilt_rad)),
+        "fell": probe.fell,
+    }
+
+
+def _walk_in_world(
+    terrain: str, v: float, omega: float, seconds: float, seed: int, gait: TripodGait
+) -> dict:
+    """Walk on a retrieval-world terrain (heightfield, moving deck, wind on the robot).
+
+    The robot stands at the episode's landing point facing away from the case, with the wire
+    slack, so it walks free of the case for a few metres.
+    """
+    from spibot.core.scenarios import sample_episode
+    from spibot.sim.world import SimWorld
+
+    spec = sample_episode(terrain, seed)  # ConfigError for unknown names
+    world = SimWorld(spec)
+    model, data = world.model, world.data
+    land = spec.landings[0]
+    yaw = float(np.arctan2(land.y - spec.target.y, land.x - spec.target.x))
+    z = world.surface_z_below(land.x, land.y) + scene.ROBOT_START_Z + 0.01
+    scene.place_robot(model, data, land.x, land.y, yaw, z)
+    world.winch.set_paid_out(world.winch.p.max_paid_out_m)
+    stand = gait.joints_at(0.0)
+    data.qpos[[model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES]] = stand
+    mujoco.mj_forward(model, data)
+    world.servos.reset(stand)
+    tick = gait.params.tick_s
+    for _ in range(round(SETTLE_S / tick)):
+        world.step()
+    probe = WalkProbe(model, data)
+    n_ticks = round(seconds / tick)
+    warmup = min(n_ticks // 2, round((gait.params.ramp_time_s + gait.params.period_s / 2) / tick))
+    measured_from = data.time
+    for k in range(n_ticks):
+        if k == warmup:
+            probe.reset()
+            measured_from = data.time
+        world.servos.move(gait.step(v, omega), tick)
+        world.step()
         if k % PROBE_EVERY == 0 or k == n_ticks - 1:
             probe.update()
     duration = data.time - measured_from

@@ -42,3 +42,13 @@ def test_standing_still_stays_put():
 def test_unknown_terrain_is_a_config_error():
     with pytest.raises(ConfigError):
         run_walk("lava", v=0.1, omega=0.0, seconds=1.0, seed=0)
+
+
+@pytest.mark.parametrize("terrain", ["grass", "ship_deck"])
+def test_walking_on_world_terrains_is_slower_than_on_flat_but_works(terrain):
+    from spibot.commands.walk import run_walk
+
+    result = run_walk(terrain=terrain, v=0.2, omega=0.0, seconds=4.0, seed=0)
+    assert not result["fell"]
+    assert 0.08 < result["forward_speed_mps"] < 0.21  # never faster than the gait allows
+    assert abs(result["lateral_drift_m"]) < 0.1
