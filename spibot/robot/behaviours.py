@@ -71,10 +71,14 @@ class BehaviourParams(BaseModel):
         "retry); between strokes the robot backs off and comes over the case again.",
     )
     grasp_backoff_s: float = Field(
-        1.5, ge=0, description="How long to walk back after an off-centre grasp."
+        3.0, ge=0, description="How long to walk back after an off-centre grasp."
     )
     grasp_backoff_speed_mps: float = Field(
-        0.15, gt=0, description="Backing-off speed (0.22 m back: the case leaves the sensors)."
+        0.15,
+        gt=0,
+        description="Backing-off speed: 0.45 m back, so the case leaves the sensors and the "
+        "drone sees it again past the robot's body (a 0.22 m back-off re-approached on the same "
+        "dead-reckoned error).",
     )
     stop_before_grasp_s: float = Field(
         0.3, ge=0, description="Let the gait settle into the open stance before closing."
