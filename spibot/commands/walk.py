@@ -6,6 +6,8 @@ commands the SimServoBus like the real bus (target + 20 ms move time).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 
@@ -108,18 +110,36 @@ def run_walk(
     data.qpos[[model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES]] = stand
     mujoco.mj_forward(model, data)
     bus.reset(stand)
+    return _settle_and_measure(
+        model, data, gait, bus.move, advance, terrain, v, omega, seconds, seed
+    )
+
+
+def _settle_and_measure(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    gait: TripodGait,
+    move: Callable[[np.ndarray, float], None],
+    advance: Callable[[], None],
+    terrain: str,
+    v: float,
+    omega: float,
+    seconds: float,
+    seed: int,
+) -> dict:
+    """Settle, walk `seconds` with the gait, measure after the stride ramp; the result dict."""
+    tick = gait.params.tick_s
     for _ in range(round(SETTLE_S / tick)):
         advance()
-
     probe = WalkProbe(model, data)
     n_ticks = round(seconds / tick)
     warmup = min(n_ticks // 2, round((gait.params.ramp_time_s + gait.params.period_s / 2) / tick))
-    measured_from = 0.0
+    measured_from = data.time
     for k in range(n_ticks):
         if k == warmup:
             probe.reset()
             measured_from = data.time
-        bus.move(gait.step(v, omega), tick)
+        move(gait.step(v, omega), tick)
         advance()
         if k % PROBE_EVERY == 0 or k == n_ticks - 1:
             probe.update()
@@ -165,35 +185,6 @@ def _walk_in_world(
     data.qpos[[model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES]] = stand
     mujoco.mj_forward(model, data)
     world.servos.reset(stand)
-    tick = gait.params.tick_s
-    for _ in range(round(SETTLE_S / tick)):
-        world.step()
-    probe = WalkProbe(model, data)
-    n_ticks = round(seconds / tick)
-    warmup = min(n_ticks // 2, round((gait.params.ramp_time_s + gait.params.period_s / 2) / tick))
-    measured_from = data.time
-    for k in range(n_ticks):
-        if k == warmup:
-            probe.reset()
-            measured_from = data.time
-        world.servos.move(gait.step(v, omega), tick)
-        world.step()
-        if k % PROBE_EVERY == 0 or k == n_ticks - 1:
-            probe.update()
-    duration = data.time - measured_from
-    v_clip, w_clip = clip_command(v, omega, gait.params)
-    return {
-        "terrain": terrain,
-        "seed": seed,
-        "commanded_v_mps": v,
-        "commanded_omega_radps": omega,
-        "clipped_v_mps": v_clip,
-        "clipped_omega_radps": w_clip,
-        "seconds": seconds,
-        "measured_s": duration,
-        "forward_speed_mps": probe.forward_m / duration,
-        "yaw_rate_radps": probe.yaw_change_rad / duration,
-        "lateral_drift_m": probe.lateral_m,
-        "max_tilt_deg": float(np.rad2deg(probe.max_tilt_rad)),
-        "fell": probe.fell,
-    }
+    return _settle_and_measure(
+        model, data, gait, world.servos.move, world.step, terrain, v, omega, seconds, seed
+    )

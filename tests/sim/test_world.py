@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -49,7 +48,10 @@ def test_tether_holds_the_hanging_robot_and_goes_slack_after_touchdown():
     world.winch.set_line_speed(0.0)
     for _ in range(50):
         world.step()
-    slack = [world.winch.tension_n for _ in range(25) if world.step() is not None]
+    slack = []
+    for _ in range(25):
+        world.step()
+        slack.append(world.winch.tension_n)
     assert max(slack) < 0.5
     assert world.truth().robot_tilt_rad < np.radians(20)
 
@@ -80,4 +82,3 @@ def test_moving_deck_follows_its_model():
     pos, rpy = world.deck.pose(world.data.time - world.model.opt.timestep)
     assert np.allclose(world.data.xpos[deck], pos, atol=0.01)
     assert world.data.xpos[deck][2] != 0.0
-    mujoco.mj_forward(world.model, world.data)
