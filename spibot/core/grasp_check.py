@@ -28,12 +28,14 @@ class GraspCheckParams(BaseModel):
         "~15-30 deg shortfall of a leg on the case.",
     )
     min_stalled_legs: int = Field(
-        6,
+        4,
         ge=1,
         le=6,
-        description="Legs that must press on the case: all six (paper: 'grasp the target "
-        "securely with all six legs'). With 4 of 6 the robot also 'confirmed' grasps of a "
-        "case several cm off-centre, which then tipped out of the legs on lift-off.",
+        description="Legs that must press on the case. Four: a static lift holds the case "
+        "with three or more legs on it at every offset up to 4 cm and every yaw (robot-only "
+        "scene), and on 40 terrain seeds four retrieved 33 vs 29 for six (six turned good "
+        "off-centre grasps into retries). Earlier 'tip-outs' of four-leg grasps were the case "
+        "wedged in the heightfield and contact creep, both fixed (docs/results.md).",
     )
 
 

@@ -104,6 +104,8 @@ class MissionManager:
         self._target_xy: tuple[float, float] | None = target_xy_hint
         self._lift_xy: tuple[float, float] | None = None
         self._climb_xy: tuple[float, float] | None = None
+        self._taut_paid_m: float | None = None  # paid-out length when the lift wire came taut
+        self._heavy_since_t: float | None = None  # load has read robot + case since
         self._lift_over_t = 0.0
         self._drop_xy = (float(drop_xy[0]), float(drop_xy[1]))
 
@@ -466,6 +468,8 @@ class MissionManager:
         if near or t - self._lift_over_t > self.p.lift_over_timeout_s:
             self._climb_xy = self._lift_xy
             self._lift_xy = None
+            self._taut_paid_m = None
+            self._heavy_since_t = None
             return True
         return False
 
@@ -482,7 +486,7 @@ class MissionManager:
             return self.p.takeup_speed_mps
         return self.p.lift_speed_mps
 
-    def _climb_once_taut(self) -> None:
+    def _climb_once_taut(self, t: float) -> None:
         """Climb while reeling in, once the winch has taken up the slack.
 
         The winch alone (~0.1 m/s) is slower than a heaving deck (SS3: ~0.4 m/s peak), which
@@ -491,9 +495,29 @@ class MissionManager:
         """
         if self._climb_xy is None or self._levels is None or self._filter.value is None:
             return
-        # Climb only once the case is off the ground too (robot + case weight on the wire):
-        # climbing on a wire that has just come taut snatched the case out of the legs.
-        if self._filter.value >= self._levels.target_above_n:
+        # Climb only once the case is off the ground too (robot + case weight on the wire,
+        # steadily, and some line reeled since the wire came taut): climbing on a wire that
+        # has just come taut, or on a load spike from a heaving deck, snatched the case out.
+        load = self._filter.value
+        if (
+            self._taut_paid_m is None
+            and load >= self.p.climb_taut_fraction * self._levels.hanging_n
+        ):
+            self._taut_paid_m = self._paid
+        heavy = load >= self._levels.target_above_n
+        if not heavy:
+            self._heavy_since_t = None
+        elif self._heavy_since_t is None:
+            self._heavy_since_t = t
+        reeled = self._taut_paid_m is not None and (
+            self._taut_paid_m - self._paid >= self.p.climb_after_reel_m
+        )
+        if (
+            heavy
+            and reeled
+            and self._heavy_since_t is not None
+            and t - self._heavy_since_t >= self.p.climb_confirm_s
+        ):
             self.flight.goto(*self._climb_xy, self.p.hover_altitude_m + self.p.lift_climb_m)
             self._climb_xy = None
 
@@ -502,7 +526,7 @@ class MissionManager:
         if not self._over_lift_point(t):
             self._command(0.0)
             return
-        self._climb_once_taut()
+        self._climb_once_taut(t)
         self._command(-self._lift_speed())
         clear_m = max(self._stow_m or 0.0, self._touchdown_m - self.p.verify_height_m)
         if self._paid > clear_m + self.p.length_tolerance_m:

@@ -115,6 +115,20 @@ class DroneMissionParams(BaseModel):
         description="Start the climb once the tether load reaches this fraction of the "
         "robot's hanging weight (the slack is taken up; est.).",
     )
+    climb_confirm_s: float = Field(
+        0.5,
+        ge=0,
+        description="The load must read robot + case this long before the climb: a heaving "
+        "deck pushing the case up into a taut wire gives load spikes above that level while "
+        "the case still sits on the deck (seen in simulation on the pontoon: the climb began "
+        "at a 40 N spike and pulled the case out of the legs).",
+    )
+    climb_after_reel_m: float = Field(
+        0.1,
+        ge=0,
+        description="And the winch must have reeled this much line since the wire came taut, "
+        "so the case is clear of the deck's heave (pontoon +-4 cm) before the drone climbs.",
+    )
     lift_over_tolerance_m: float = Field(
         0.08,
         gt=0,

@@ -27,7 +27,7 @@ from spibot.link.endpoint import LinkEndpoint
 from spibot.link.sik_channel import LinkParams, SikChannel
 from spibot.logs.mcap_log import McapLog
 from spibot.robot.runtime import Mode, RobotDevices, RobotRuntime, RuntimeParams
-from spibot.sim.world import SimWorld, WorldParams
+from spibot.sim.world import SimulationDiverged, SimWorld, WorldParams
 
 
 class MissionConfig(BaseModel):
@@ -155,13 +155,20 @@ def run_mission(
     grasp_times: dict[int, float] = {}
     max_tilt_ground = 0.0
     t = 0.0
+    diverged: str | None = None
     try:
         if log is not None:
             log.mark_event(
                 0.0, "mission_start", scenario=spec.scenario, seed=spec.seed, planner=planner
             )
         while t < cfg.max_sim_time_s:
-            t = world.step()
+            try:
+                t = world.step()
+            except SimulationDiverged as error:
+                diverged = str(error)
+                if log is not None:
+                    log.mark_event(t, "sim_diverged", detail=diverged)
+                break
             channel.advance(t)
             rec = robot.tick(t)
             phase = drone.step(t)
@@ -233,7 +240,7 @@ def run_mission(
         held, lifted = _held_and_lifted(world, cfg)
         truth = world.truth()
         reeled = truth.paid_out_m <= cfg.reeled_in_m
-        success = bool(held and lifted and reeled)
+        success = bool(held and lifted and reeled) and diverged is None
         summary = drone.summary()
         claimed = bool(drone.claimed_success)
         final_attempt = robot.attempt
@@ -251,6 +258,8 @@ def run_mission(
                 failure_reason = f"robot not reeled in ({summary.get('outcome')})"
             if summary.get("outcome") not in (None, "success"):
                 failure_reason = str(summary.get("outcome"))
+            if diverged is not None:
+                failure_reason = "sim_diverged"
         ground_s = ground_ticks * world.model.opt.timestep * world.n_substeps
         report = {
             "scenario": spec.scenario,

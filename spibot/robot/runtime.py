@@ -206,6 +206,13 @@ class RobotRuntime:
         else:
             command = self.behaviours.step(Action.IDLE, state, t, None)
         self._want_positions = command.read_positions
+        grasp = self.behaviours.grasp
+        self.estimator.on_grasp_stroke(
+            self.mode == Mode.GROUND
+            and grasp is not None
+            and grasp.phase in ("settle", "closing", "judging", "holding"),
+            t,
+        )
         self.devices.servos.move(command.joints, command.move_time_s)
         self.estimator.on_motion_command(command.v_mps, command.omega_radps, t)
         self._send_status(t, action, sent)

@@ -70,6 +70,10 @@ class SceneParts:
     worldbody: list[str] = field(default_factory=list)
     top_level: list[str] = field(default_factory=list)  # e.g. extra <sensor>, <contact>
     ground_z: float = 0.0  # surface height under the robot and the target, m
+    # Highest surface point under the case's footprint (None: ground_z). On uneven ground the
+    # case must be dropped from above it: spawned at the centre's height, a foot over a raised
+    # mat starts inside the heightfield, wedged by kilonewton side contacts for good.
+    target_rest_z: float | None = None
 
 
 ScenarioBuilder = Callable[[np.random.Generator, SceneOptions], SceneParts]
@@ -104,14 +108,24 @@ def _flat(rng: np.random.Generator, options: SceneOptions) -> SceneParts:
 register_scenario("flat", _flat)
 
 
-def _common_parts(options: SceneOptions, ground_z: float) -> tuple[list[str], list[str], list[str]]:
+# The case stands on four moulded corner feet, each a sphere proud of the bottom by a few mm.
+# 15 mm radius: 6 mm spheres sank between the 1 cm cells of soft (grass) or stepped (mat
+# edge) heightfields and were held there by kilonewton side contacts.
+CASE_FOOT_RADIUS_M = 0.015
+CASE_FOOT_PROUD_M = 0.003
+
+
+def _common_parts(
+    options: SceneOptions, ground_z: float, target_rest_z: float | None = None
+) -> tuple[list[str], list[str], list[str]]:
     length, width, height = options.target_size_m
+    rest_z = ground_z if target_rest_z is None else target_rest_z
     tx, ty = options.target_xy
     dx, dy = options.drone_xy
     assets = ['<material name="pelican" rgba="0.95 0.75 0.1 1" specular="0.3"/>']
     light = '<light name="sun" pos="0 0 6" dir="0 0 -1" directional="true" diffuse="0.8 0.8 0.8"/>'
     target = (
-        f'<body name="target" pos="{tx:g} {ty:g} {ground_z + height / 2 + 0.001:g}" '
+        f'<body name="target" pos="{tx:g} {ty:g} {rest_z + height / 2 + CASE_FOOT_PROUD_M + 0.001:g}" '
         f'euler="0 0 {options.target_yaw_rad:g}">'
         '<freejoint name="target_root"/>'
         # The shell (contype 2) touches the robot and plain floors but not heightfields
@@ -121,9 +135,11 @@ def _common_parts(options: SceneOptions, ground_z: float) -> tuple[list[str], li
         f'mass="{options.target_mass_kg:g}" material="pelican" contype="2" conaffinity="1" '
         f'friction="{options.target_friction:g} 0.005 0.0001"/>'
         + "".join(
-            f'<geom name="target_foot{i}" type="sphere" size="0.006" mass="0" '
-            f'pos="{sx * (length / 2 - 0.012):g} {sy * (width / 2 - 0.012):g} '
-            f'{-height / 2 + 0.006:g}" contype="1" conaffinity="0" rgba="0.2 0.2 0.2 1" '
+            f'<geom name="target_foot{i}" type="sphere" size="{CASE_FOOT_RADIUS_M:g}" mass="0" '
+            f'pos="{sx * (length / 2 - CASE_FOOT_RADIUS_M):g} '
+            f"{sy * (width / 2 - CASE_FOOT_RADIUS_M):g} "
+            f'{-height / 2 - CASE_FOOT_PROUD_M + CASE_FOOT_RADIUS_M:g}" '
+            'contype="1" conaffinity="0" rgba="0.2 0.2 0.2 1" '
             f'friction="{options.target_friction:g} 0.005 0.0001"/>'
             for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1)))
         )
@@ -183,7 +199,7 @@ def build_scene_xml(
 
 def compose_scene_xml(name: str, parts: SceneParts, options: SceneOptions) -> str:
     """A scenario's ground and extras + the parts every mission needs, as MJCF text."""
-    assets, worldbody, top_level = _common_parts(options, parts.ground_z)
+    assets, worldbody, top_level = _common_parts(options, parts.ground_z, parts.target_rest_z)
     lines = [
         f'<mujoco model="spibot_{name}">',
         f'  <include file="{ROBOT_FILE}"/>',

@@ -56,6 +56,80 @@ class WorldParams(BaseModel):
         0.5, gt=0, description="Vertical acceleration limit with the load hanging (est.)."
     )
     deck_table_chunk_s: float = Field(10.0, gt=0, description="Deck motion precomputed per chunk.")
+    airborne_noslip_iterations: int = Field(
+        4,
+        ge=0,
+        description="MuJoCo noslip passes while the robot holds the case off the ground "
+        "(touching it, touching no terrain): soft contacts let a held case creep ~0.5-1 mm/s down the feet, a numerical "
+        "slip that rubber on plastic at a tenth of its friction budget does not have; noslip "
+        "removes it. Off on the ground, where it costs 3-4x the step time on heightfields.",
+    )
+    drone_sag: bool = Field(
+        True,
+        description="Let the drone give vertically under wire tension (DroneSag). Off = an "
+        "immovable anchor: 27 of 40 terrain seeds retrieved vs 33 of 40 with it.",
+    )
+    drone_mass_kg: float = Field(
+        10.0,
+        gt=0,
+        description="Carrier multirotor with its 404 x 502 mm landing gear and a 3 kg payload "
+        "(est.): the mass the tether tugs on.",
+    )
+    drone_altitude_bandwidth_hz: float = Field(
+        0.5,
+        gt=0,
+        description="Altitude-hold loop natural frequency of a loaded multirotor (est.; "
+        "PX4-class position loops are ~0.5-1 Hz).",
+    )
+    drone_altitude_damping: float = Field(0.7, gt=0, description="Altitude loop damping ratio.")
+    drone_max_sag_m: float = Field(
+        0.25, gt=0, description="Altitude error the autopilot tolerates before it fights hard."
+    )
+    drone_trim_tau_s: float = Field(
+        2.0,
+        gt=0,
+        description="Time constant with which thrust trim (integrator) absorbs a steady wire "
+        "load: a hanging robot does not pull the drone down for good.",
+    )
+
+
+class SimulationDiverged(RuntimeError):
+    """MuJoCo found NaN/huge accelerations and reset the state: the episode has no result."""
+
+
+class DroneSag:
+    """The drone's vertical give under tether tension changes (its altitude hold is a spring).
+
+    A mocap drone is an immovable anchor: a robot pinned between a heaving deck and a taut wire
+    then feels whatever force the constraint needs (150 N spikes seen on the pontoon). A real
+    multirotor yields: tension above its thrust trim accelerates it down until its altitude
+    loop (natural frequency, damping) and its integrator (trim time constant) push back.
+    """
+
+    def __init__(self, params: WorldParams) -> None:
+        self.mass = params.drone_mass_kg
+        self.omega = 2 * math.pi * params.drone_altitude_bandwidth_hz
+        self.zeta = params.drone_altitude_damping
+        self.trim_tau = params.drone_trim_tau_s
+        self.z = 0.0  # below (negative) or above the set-point, m
+        self.vz = 0.0
+        self.trim_n = 0.0  # tension the thrust trim already carries
+        self.max_sag_m = params.drone_max_sag_m
+
+    def step(self, tension_n: float, dt: float) -> float:
+        """Advance by dt under this wire tension; returns the vertical offset, m."""
+        # The airframe feels the wire's instantaneous force; its mass averages the tendon
+        # limit's chatter. (A low-passed tension, 50 ms, let lift-off snatches through: 23 of
+        # 40 retrieved vs 33 of 40 on the same seeds.)
+        excess = tension_n - self.trim_n
+        self.trim_n += excess * min(1.0, dt / self.trim_tau)
+        accel = -excess / self.mass - 2 * self.zeta * self.omega * self.vz - self.omega**2 * self.z
+        self.vz += accel * dt  # semi-implicit Euler: stable at the 2 ms physics step
+        self.z += self.vz * dt
+        if abs(self.z) > self.max_sag_m:  # the autopilot's altitude guard
+            self.z = math.copysign(self.max_sag_m, self.z)
+            self.vz = 0.0
+        return self.z
 
 
 class SimDroneFlight:
@@ -135,6 +209,11 @@ class SimWorld:
         self._substep_frac = np.arange(1, self.n_substeps + 1)[:, None] / self.n_substeps
         robot_bodies = [b for b in range(m.nbody) if self._is_in_subtree(b, self._robot_body)]
         self._robot_geoms = np.isin(m.geom_bodyid, robot_bodies)
+        target_bodies = [b for b in range(m.nbody) if self._is_in_subtree(b, self._target_body)]
+        self._target_geoms = np.isin(m.geom_bodyid, target_bodies)
+        self._drone_geoms = m.geom_bodyid == m.body("drone").id
+        # Everything else the robot can touch is "ground": terrain, deck, floor.
+        self._ground_geoms = ~(self._robot_geoms | self._target_geoms | self._drone_geoms)
 
         self.deck = spec.build_deck_motion() if deck_moves(spec) else None
         self._deck_qadr = self._deck_vadr = None
@@ -152,6 +231,7 @@ class SimWorld:
         self.station = spec.build_station_keeping(wind)
         landing = spec.landings[0]
         self.flight = SimDroneFlight(self, landing.x, landing.y, spec.params.drone_altitude_m)
+        self.sag = DroneSag(self.p)
         self._place_drone()
         self._hang_robot(landing.yaw)
         self.servos = SimServoBus(m, d)
@@ -193,7 +273,7 @@ class SimWorld:
     def drone_position(self, t: float | None = None) -> np.ndarray:
         offset = self.station.drone_offset(self.data.time if t is None else t)
         pos = self.flight.setpoint + offset
-        return np.array([pos[0], pos[1], pos[2] + self.ground_z])
+        return np.array([pos[0], pos[1], pos[2] + self.ground_z + self.sag.z])
 
     # -- the deck --------------------------------------------------------------------------
     def _deck_table(self, chunk: int) -> tuple[np.ndarray, np.ndarray]:
@@ -222,6 +302,7 @@ class SimWorld:
         """Advance one control period; returns the new simulation time."""
         m, d = self.model, self.data
         dt = m.opt.timestep
+        t_begin = d.time
         self._apply_wind()
         # The drone (and the winch site on it) moves smoothly: interpolate its pose over the
         # substeps, since a 20 ms jump of the wire's end would jerk the stiff tether.
@@ -231,17 +312,29 @@ class SimWorld:
         end = self.drone_position(t_end)
         path = start + (end - start) * self._substep_frac  # one row per substep
         deck = self.deck is not None
-        sensors, winch, servos = self.sensors, self.winch, self.servos
+        sensors, winch, servos, sag = self.sensors, self.winch, self.servos, self.sag
+        sag_on = self.p.drone_sag
+        # Both ends of the path carry the current sag; it is re-applied substep by substep.
+        path[:, 2] -= sag.z
         for k in range(self.n_substeps):
             if deck:
                 self._write_deck(d.time)
             self._mocap_pos[:] = path[k]
+            self._mocap_pos[2] += sag.z
             if k % self.servo_write_every == 0:
                 servos.apply()
             mujoco.mj_step(m, d)
             sensors.update(d.time)
             winch.update(dt)
+            if sag_on:
+                sag.step(winch.tension_n, dt)
+        if d.time < t_begin:  # mj_step reset the data after a bad-acceleration warning
+            raise SimulationDiverged(f"simulation diverged near t = {t_begin:.2f} s")
         self._place_drone()
+        on_ground, _, holding = self._robot_contacts()
+        # noslip only for a case held in the air (cheap: a handful of contacts then).
+        airborne_with_case = holding and not on_ground
+        m.opt.noslip_iterations = self.p.airborne_noslip_iterations if airborne_with_case else 0
         self.detector.update(d.time, self.perception_truth)  # built only for a frame
         return float(d.time)
 
@@ -291,6 +384,22 @@ class SimWorld:
             [local[0], local[1], float(self.terrain.height_at(local[0], local[1]))]
         )
         return float((pos + rot @ surface_local)[2])
+
+    def _robot_contacts(self) -> tuple[bool, bool, bool]:
+        """(on the ground, in the drone's cradle, touching the case) from this step's contacts."""
+        d = self.data
+        if d.ncon == 0:
+            return False, False, False
+        g1, g2 = d.contact.geom1, d.contact.geom2
+        robot1, robot2 = self._robot_geoms[g1], self._robot_geoms[g2]
+        other1, other2 = self._ground_geoms[g1], self._ground_geoms[g2]
+        cradle1, cradle2 = self._drone_geoms[g1], self._drone_geoms[g2]
+        case1, case2 = self._target_geoms[g1], self._target_geoms[g2]
+        return (
+            bool(np.any((robot1 & other2) | (robot2 & other1))),
+            bool(np.any((robot1 & cradle2) | (robot2 & cradle1))),
+            bool(np.any((robot1 & case2) | (robot2 & case1))),
+        )
 
     def target_touching_robot(self) -> bool:
         d = self.data

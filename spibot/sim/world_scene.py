@@ -91,8 +91,25 @@ def build_world_xml(spec: EpisodeSpec, terrain: Heightfield, stowed_length_m: fl
     parts = terrain_parts(spec, terrain)
     options = scene_options(spec, terrain, stowed_length_m)
     parts.ground_z = float(terrain.height_at(spec.target.x, spec.target.y))
+    parts.target_rest_z = footprint_top(
+        terrain, spec.target.x, spec.target.y, spec.target.yaw, options.target_size_m[:2]
+    )
     # The deck must not carry the target or the robot as children: they ride by friction.
     return compose_scene_xml(spec.scenario, parts, options)
+
+
+def footprint_top(
+    terrain: Heightfield, x: float, y: float, yaw: float, size_m: tuple[float, float]
+) -> float:
+    """Highest terrain point under a rotated L x W rectangle (sampled at half the grid step)."""
+    length, width = size_m
+    step = 0.005
+    u = np.arange(-length / 2, length / 2 + step, step)
+    v = np.arange(-width / 2, width / 2 + step, step)
+    uu, vv = np.meshgrid(u, v)
+    c, s = np.cos(yaw), np.sin(yaw)
+    heights = terrain.height_at(x + c * uu - s * vv, y + s * uu + c * vv)
+    return float(np.max(heights))
 
 
 def surface_height(terrain: Heightfield, x: float, y: float) -> float:

@@ -173,6 +173,11 @@ class MissionStateEstimator:
         self._v, self._omega = float(v_mps), float(omega_radps)
         self.tracker.on_motion_command(t, v_mps, omega_radps)
 
+    def on_grasp_stroke(self, active: bool, t: float) -> None:
+        """The legs are opening/closing around the target (see OverTargetDetector.set_hold)."""
+        self._note(t)
+        self.detector.set_hold(active)
+
     def on_grasp_check(self, legs_stalled_on_target: bool, t: float) -> None:
         self._note(t)
         self.fallback.legs_stalled = bool(legs_stalled_on_target)

@@ -126,6 +126,7 @@ class RangeSensorMonitor:
     def __init__(self, name: str, params: UltrasonicParams) -> None:
         self.name = name
         self.p = params
+        self.frozen = False  # posture changing: keep the baseline as it is
         self.reset_health()
         self.reset_baseline()
 
@@ -231,7 +232,9 @@ class RangeSensorMonitor:
             self.run_start_t = t
         elif not short and not any(v for _, v in list(self._votes)[-p.vote_n :]):
             self.run_start_t = None
-        if abs(d - self.baseline_m) <= p.target_margin_m:
+        if self.frozen:
+            self._t_long_since = None
+        elif abs(d - self.baseline_m) <= p.target_margin_m:
             # Ground reading: track slow posture and terrain changes.
             prev = self._t_last_use if self._t_last_use is not None else t
             alpha = min(1.0, max(t - prev, 0.0) / p.baseline_tau_s)
@@ -306,6 +309,19 @@ class OverTargetDetector:
         self.rule = "none"
         self._t_off_since: float | None = None
         self._travel: deque[tuple[float, float]] = deque(maxlen=200)  # 4 s at 50 Hz
+        self.held = False
+
+    def set_hold(self, held: bool) -> None:
+        """Grasp stroke under way: keep over_target and stop tracking the baseline.
+
+        Opening and closing the legs raises the body by 1-3 cm (the feet push down as they
+        swing in), so readings over the case drift towards the ground baseline, and the
+        baseline itself would learn the case top as ground (seen in simulation: the grasp was
+        abandoned half-closed). While the legs move, the grasp check is the better sensor.
+        """
+        self.held = bool(held)
+        for s in self.sensors.values():
+            s.frozen = self.held
 
     def on_range(self, r: RangeReading, moving: bool = False) -> None:
         if r.sensor in self.sensors:
@@ -340,6 +356,9 @@ class OverTargetDetector:
         if travel_m is not None:
             self._travel.append((t, travel_m))
         usable = [n for n in self.healthy(t) if self.sensors[n].baseline_m is not None]
+        if self.held and self.over_target:
+            self._t_off_since = None
+            return True
         if len(usable) == 2:
             self.rule = "both"
             ops = [self.sensors[n].opinion(t, p.vote_n, p.vote_on, p.vote_off) for n in usable]
