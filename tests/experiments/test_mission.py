@@ -54,6 +54,16 @@ def test_same_seed_same_mission():
     assert a["actions"] == b["actions"]
 
 
+def test_logging_does_not_change_the_mission(tmp_path):
+    # Status reads for the MCAP log must be pure: once they grew the tracker's variance, so a
+    # logged mission (spibot mission) and an unlogged one (campaigns) took different paths.
+    cfg = MissionConfig(max_sim_time_s=60.0)
+    plain = run_mission("coastal_mats", seed=1005, config=cfg).report
+    logged = run_mission("coastal_mats", seed=1005, config=cfg, log_path=tmp_path / "l.mcap").report
+    assert plain["trajectory"] == logged["trajectory"]
+    assert plain["actions"] == logged["actions"]
+
+
 def _kidnap_target_when_grasping(state: dict):
     """Step hook: each time the legs finish closing, the case is snatched from under them."""
 

@@ -313,10 +313,14 @@ class TargetTracker:
         return age is None or age > self.p.lost_s
 
     def sigma_m(self, t: float) -> float | None:
+        """Position uncertainty now; pure (a status read for a log must not change the filter:
+        _grow splits the walked distance, so calling it more often would shrink the variance)."""
         if self.target is None:
             return None
-        self._grow(t)
-        return math.sqrt(self.var)
+        dt = 0.0 if self._t_var is None else max(t - self._t_var, 0.0)
+        var = self.var + self.p.process_sigma_mps**2 * dt
+        var += (self.p.odom_error_frac * self._walked_since_update) ** 2
+        return math.sqrt(var)
 
     def status(self, t: float) -> dict:
         rel = self.relative(t)

@@ -90,6 +90,15 @@ class UltrasonicParams(BaseModel):
         "half case 86-107 mm, HW), so the robot must walk on this far (odometry) first. The "
         "rear sensor alone sees the case only once the centre is near it: no advance needed.",
     )
+    handoff_s: float = Field(
+        1.0,
+        ge=0,
+        description="Rear sensor switching on while the front one saw the case within this "
+        "time also means centred: the case passed from the front to the rear sensor under "
+        "the body. Both at once lasts only ~1 cm of travel when the 172 mm side lies along "
+        "the 0.16 m sensor spacing, which the 2-of-4 vote at 8 Hz missed (seen in simulation: "
+        "the robot walked over the case and lost it).",
+    )
     exit_hold_s: float = Field(
         0.5,
         ge=0,
@@ -310,6 +319,7 @@ class OverTargetDetector:
         self._t_off_since: float | None = None
         self._travel: deque[tuple[float, float]] = deque(maxlen=200)  # 4 s at 50 Hz
         self.held = False
+        self._t_front_seen: float | None = None
 
     def set_hold(self, held: bool) -> None:
         """Grasp stroke under way: keep over_target and stop tracking the baseline.
@@ -333,6 +343,7 @@ class OverTargetDetector:
             s.start_baseline()
         self.over_target = False
         self._t_off_since = None
+        self._t_front_seen = None
 
     def reset(self) -> None:
         """Call at lift-off: the baselines mean nothing in the air."""
@@ -340,6 +351,7 @@ class OverTargetDetector:
             s.reset_baseline()
         self.over_target = False
         self._t_off_since = None
+        self._t_front_seen = None
 
     def healthy(self, t: float) -> list[str]:
         return [n for n, s in self.sensors.items() if s.health(t) == RangeHealth.OK]
@@ -363,6 +375,13 @@ class OverTargetDetector:
             self.rule = "both"
             ops = [self.sensors[n].opinion(t, p.vote_n, p.vote_on, p.vote_off) for n in usable]
             all_on = all(o is True for o in ops)
+            front, rear = self.sensors["front"], self.sensors["rear"]
+            if front.on:
+                self._t_front_seen = t
+            handed_off = (
+                rear.on and self._t_front_seen is not None and t - self._t_front_seen <= p.handoff_s
+            )
+            all_on = all_on or handed_off
             any_off = not any(o is True for o in ops)  # exit only when none sees the case
         elif len(usable) == 1:
             name = usable[0]

@@ -168,3 +168,47 @@ def test_no_false_detection_on_plain_ground(seed, base, noise):
     det.start_baseline()
     trace = run(det, lambda n, t: base, 4.0, np.random.default_rng(seed), noise=noise, dropout=0.2)
     assert first_true(trace) is None
+
+
+def pass_over(t_front_on, t_front_off, t_rear_on):
+    """The case passes under the front sensor, leaves it, then reaches the rear one."""
+
+    def truth(name, t):
+        if name == "front":
+            return BASE - CASE if t_front_on <= t < t_front_off else BASE
+        return BASE - CASE if t >= t_rear_on else BASE
+
+    return truth
+
+
+def test_case_handed_from_front_to_rear_sensor_counts_as_centred():
+    # The 172 mm side along the 0.16 m sensor spacing: both sensors see the case together for
+    # ~1 cm of travel only. The rear seeing it just after the front did means it is under the body.
+    det = OverTargetDetector()
+    det.start_baseline()
+    trace = run(det, pass_over(3.0, 4.0, 4.05), 6.0, np.random.default_rng(3))
+    t_on = first_true(trace)
+    assert t_on is not None and 4.05 < t_on < 4.7
+
+
+def test_rear_sensor_long_after_the_front_is_not_a_handoff():
+    det = OverTargetDetector(UltrasonicParams(handoff_s=1.0))
+    det.start_baseline()
+    trace = run(det, pass_over(3.0, 3.5, 6.0), 8.0, np.random.default_rng(4))
+    assert first_true(trace) is None
+
+
+def test_hold_keeps_over_target_while_the_legs_move():
+    # Closing the legs lifts the body 1-3 cm: readings over the case drift to the ground level.
+    det = OverTargetDetector()
+    det.start_baseline()
+    run(det, walk_over(1.0, 1.0), 2.5, np.random.default_rng(5))
+    assert det.over_target
+    base = {n: s.baseline_m for n, s in det.sensors.items()}
+    det.set_hold(True)
+    trace = run(det, lambda name, t: BASE - 0.01, 2.0, np.random.default_rng(6))
+    assert all(v for _, v in trace)
+    assert {n: s.baseline_m for n, s in det.sensors.items()} == base  # baseline frozen
+    det.set_hold(False)
+    trace = run(det, lambda name, t: BASE, 2.0, np.random.default_rng(7))
+    assert not trace[-1][1]
