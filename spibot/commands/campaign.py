@@ -54,6 +54,16 @@ def failure_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     return head, rows
 
 
+def retry_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    head = ["planner", "retry reason (all attempts)", "count"]
+    rows = [
+        [name, reason, str(count)]
+        for name, p in summary["planners"].items()
+        for reason, count in p.get("retry_reasons", {}).items()
+    ]
+    return head, rows
+
+
 def scenario_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     head = ["planner", "entry", "n", "success [95% CI]", "ground s median"]
     rows = []
@@ -127,6 +137,10 @@ def summary_markdown(summary: dict) -> str:
         "## Failures (ground truth) by reason",
         "",
         _markdown(*failure_table(summary)),
+        "",
+        "## Why landings were abandoned (retry reasons over all attempts)",
+        "",
+        _markdown(*retry_table(summary)),
         "",
         "## Per suite entry",
         "",

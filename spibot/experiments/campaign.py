@@ -493,7 +493,17 @@ def _planner_stats(rows: list[dict]) -> dict:
         "neither": sum(not r["claimed_success"] and not r["success"] for r in rows),
     }
     failures = Counter(r["failure_reason"] for r in rows if not r["success"])
+    # Why landings were abandoned, over all attempts (what the failures hide: a success after
+    # two retries counts here too). The detail after a second ':' (a load value) is dropped.
+    retry_reasons = Counter(
+        ":".join(reason.split(":")[:2])
+        if reason.startswith("retry_request")
+        else reason.split(":")[0]
+        for r in rows
+        for reason in r.get("retry_reasons", [])
+    )
     return out | {
+        "retry_reasons": dict(sorted(retry_reasons.items())),
         "retries_per_mission": _mean([r["retries"] for r in rows]),
         "action_switches_per_s": _mean(switches),
         "action_switches_per_s_p90": stats.quantile(switches, 0.9),

@@ -119,8 +119,8 @@ class DroneSag:
     def step(self, tension_n: float, dt: float) -> float:
         """Advance by dt under this wire tension; returns the vertical offset, m."""
         # The airframe feels the wire's instantaneous force; its mass averages the tendon
-        # limit's chatter. (A low-passed tension, 50 ms, let lift-off snatches through: 23 of
-        # 40 retrieved vs 33 of 40 on the same seeds.)
+        # limit's chatter. (A variant fed a 50 ms low-pass and frozen while stowed let lift-off
+        # snatches through: 23 of 40 terrain seeds retrieved vs 33 of 40.)
         excess = tension_n - self.trim_n
         self.trim_n += excess * min(1.0, dt / self.trim_tau)
         accel = -excess / self.mass - 2 * self.zeta * self.omega * self.vz - self.omega**2 * self.z

@@ -70,7 +70,10 @@ def fake_mission(scenario, seed, planner, config, spec) -> dict:
             "landings": [{"x": p.x, "y": p.y, "yaw": p.yaw} for p in spec.landings],
             "sea_state": spec.params.deck.sea_state,
         },
-        "drone": {"drop_points": [[p.x, p.y] for p in spec.landings[: 1 + retries]]},
+        "drone": {
+            "drop_points": [[p.x, p.y] for p in spec.landings[: 1 + retries]],
+            "retry_reasons": ["grasp_not_verified:20.1N"] * retries,
+        },
     }
 
 
@@ -180,6 +183,12 @@ def test_summary_contract_and_worker_independence(tmp_path):
         assert set(p["ground_time_s"]) >= {"median", "p90"}
         assert sum(p["failures"].values()) == 8 - k
         assert isinstance(p["retries_per_mission"], float)
+        # retry reasons over all attempts, the load detail dropped
+        assert p["retry_reasons"] == (
+            {"grasp_not_verified": sum(r["retries"] for r in rows)}
+            if any(r["retries"] for r in rows)
+            else {}
+        )
         assert p["oracle"]["median_ratio"] > 1.0  # the fake walks slower than the gait's top
         c = p["claimed_vs_true"]
         assert sum(c.values()) == 8
