@@ -211,9 +211,9 @@ class SimWorld:
         self._robot_geoms = np.isin(m.geom_bodyid, robot_bodies)
         target_bodies = [b for b in range(m.nbody) if self._is_in_subtree(b, self._target_body)]
         self._target_geoms = np.isin(m.geom_bodyid, target_bodies)
-        self._drone_geoms = m.geom_bodyid == m.body("drone").id
+        drone_geoms = m.geom_bodyid == m.body("drone").id  # the stowage cradle is not ground
         # Everything else the robot can touch is "ground": terrain, deck, floor.
-        self._ground_geoms = ~(self._robot_geoms | self._target_geoms | self._drone_geoms)
+        self._ground_geoms = ~(self._robot_geoms | self._target_geoms | drone_geoms)
 
         self.deck = spec.build_deck_motion() if deck_moves(spec) else None
         self._deck_qadr = self._deck_vadr = None
@@ -331,7 +331,7 @@ class SimWorld:
         if d.time < t_begin:  # mj_step reset the data after a bad-acceleration warning
             raise SimulationDiverged(f"simulation diverged near t = {t_begin:.2f} s")
         self._place_drone()
-        on_ground, _, holding = self._robot_contacts()
+        on_ground, holding = self._robot_contacts()
         # noslip only for a case held in the air (cheap: a handful of contacts then).
         airborne_with_case = holding and not on_ground
         m.opt.noslip_iterations = self.p.airborne_noslip_iterations if airborne_with_case else 0
@@ -385,19 +385,17 @@ class SimWorld:
         )
         return float((pos + rot @ surface_local)[2])
 
-    def _robot_contacts(self) -> tuple[bool, bool, bool]:
-        """(on the ground, in the drone's cradle, touching the case) from this step's contacts."""
+    def _robot_contacts(self) -> tuple[bool, bool]:
+        """(on the ground, touching the case) from this step's contacts."""
         d = self.data
         if d.ncon == 0:
-            return False, False, False
+            return False, False
         g1, g2 = d.contact.geom1, d.contact.geom2
         robot1, robot2 = self._robot_geoms[g1], self._robot_geoms[g2]
         other1, other2 = self._ground_geoms[g1], self._ground_geoms[g2]
-        cradle1, cradle2 = self._drone_geoms[g1], self._drone_geoms[g2]
         case1, case2 = self._target_geoms[g1], self._target_geoms[g2]
         return (
             bool(np.any((robot1 & other2) | (robot2 & other1))),
-            bool(np.any((robot1 & cradle2) | (robot2 & cradle1))),
             bool(np.any((robot1 & case2) | (robot2 & case1))),
         )
 
