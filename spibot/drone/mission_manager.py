@@ -24,6 +24,7 @@ from typing import Protocol
 
 from spibot.devices import DroneFlight, TargetDetector, Winch, WinchReading
 from spibot.drone.params import DroneMissionParams, G
+from spibot.drone.station_hold import StationHold
 from spibot.drone.tether_load import Dwell, LoadLevels, LoadState, TetherLoadFilter
 from spibot.link.app_messages import (
     AbortMission,
@@ -139,6 +140,12 @@ class MissionManager:
         self._outbox: list[tuple[float, AppMessage]] = []
         self._dwell_a = Dwell(0.0)
         self._dwell_b = Dwell(0.0)
+        self._station = StationHold(
+            self.p.arrive_tolerance_m,
+            self.p.arrive_tolerance_max_m,
+            self.p.arrive_rms_factor,
+            self.p.pendulum_settle_s,
+        )
 
         self.max_speed_cmd_mps = 0.0
         self.poses_sent = 0
@@ -240,6 +247,7 @@ class MissionManager:
         self._entered_t = t
         self._dwell_a.reset()
         self._dwell_b.reset()
+        self._station.reset()
 
     def _finish(self, t: float, outcome: Outcome, reason: str) -> None:
         self.outcome = outcome
@@ -322,13 +330,9 @@ class MissionManager:
         assert self._t0 is not None
         return t - self._t0
 
-    def _arrived(self) -> bool:
-        x, y, _ = self.flight.position()
-        return math.hypot(x - self._drop_xy[0], y - self._drop_xy[1]) <= self.p.arrive_tolerance_m
-
     def _hover_settled(self, t: float) -> bool:
-        self._dwell_a.duration_s = self.p.pendulum_settle_s
-        return self._dwell_a.update(t, self._arrived())
+        x, y, _ = self.flight.position()
+        return self._station.update(t, math.hypot(x - self._drop_xy[0], y - self._drop_xy[1]))
 
     # --- phases ---------------------------------------------------------------------------
 

@@ -23,6 +23,19 @@ class DroneMissionParams(BaseModel):
     arrive_tolerance_m: float = Field(
         0.2, gt=0.0, description="Horizontal distance that counts as 'over the point' (est.)."
     )
+    arrive_tolerance_max_m: float = Field(
+        0.6,
+        gt=0.0,
+        description="Widest 'over the point' radius in gusts (the tolerance grows to "
+        "arrive_rms_factor x the RMS hold error, up to this); the robot lands <= this far from "
+        "the planned point and walks the rest (est.).",
+    )
+    arrive_rms_factor: float = Field(
+        1.5,
+        gt=0.0,
+        description="Tolerance = this x RMS distance while holding: a 2-D Gaussian error stays "
+        "inside 1.5 RMS 89 % of the time (est.).",
+    )
     pendulum_settle_s: float = Field(
         3.0,
         ge=0.0,

@@ -25,8 +25,10 @@ def wilson_ci(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     z2 = z * z
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = z / (1 + z2 / n) * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    # Clamp rounding noise at the ends (k = 0 or k = n give exactly 0 or 1).
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # k = 0 or k = n give exactly 0 or 1 (centre - half is 3e-17, not 0, in floating point).
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return (low, high)
 
 
 def quantile(values: Sequence[float], q: float) -> float | None:

@@ -37,6 +37,12 @@ class SimWinchParams(BaseModel):
         0.6, ge=0, description="Gear friction seen in the current, sign of motion (est.)."
     )
     rate_hz: float = Field(50.0, gt=0, description="Present Current/Position polling rate.")
+    backdrive_speed_mps: float = Field(
+        0.05,
+        gt=0,
+        description="Speed at which the drum pays out while the wire pulls harder than the "
+        "stall tension (the gear train is back-driven; est.).",
+    )
     max_accel_mps2: float = Field(
         0.3,
         gt=0,
@@ -110,6 +116,11 @@ class SimWinch:
         wanted = _clip(self.commanded_mps, -limit, limit)
         max_dv = p.max_accel_mps2 * dt
         self.line_speed_mps += _clip(wanted - self.line_speed_mps, -max_dv, max_dv)
+        if tension > self.stall_tension_n:
+            # Past stall torque the servo is back-driven: the drum gives line until the wire
+            # pulls no harder than the motor can (MuJoCo's tendon limit alone would hold any
+            # force; a robot jammed in the cradle saw 1-4 kN, 15x what this winch can pull).
+            self.line_speed_mps = max(self.line_speed_mps, p.backdrive_speed_mps)
         new = self.paid_out_m + self.line_speed_mps * dt
         if new < 0.0 or new > p.max_paid_out_m:
             self.line_speed_mps = 0.0

@@ -93,6 +93,9 @@ class WorldParams(BaseModel):
     )
 
 
+CRADLE_REACH_M = 0.05  # paid-out line beyond which the robot cannot touch the cradle
+
+
 class SimulationDiverged(RuntimeError):
     """MuJoCo found NaN/huge accelerations and reset the state: the episode has no result."""
 
@@ -212,6 +215,8 @@ class SimWorld:
         target_bodies = [b for b in range(m.nbody) if self._is_in_subtree(b, self._target_body)]
         self._target_geoms = np.isin(m.geom_bodyid, target_bodies)
         drone_geoms = m.geom_bodyid == m.body("drone").id  # the stowage cradle is not ground
+        self._cradle_geom = m.geom("drone_cradle").id
+        self._contact_force = np.zeros(6)
         # Everything else the robot can touch is "ground": terrain, deck, floor.
         self._ground_geoms = ~(self._robot_geoms | self._target_geoms | drone_geoms)
 
@@ -327,7 +332,10 @@ class SimWorld:
             sensors.update(d.time)
             winch.update(dt)
             if sag_on:
-                sag.step(winch.tension_n, dt)
+                load = winch.tension_n
+                if winch.paid_out_m < CRADLE_REACH_M:
+                    load -= self._cradle_push_n()
+                sag.step(load, dt)
         if d.time < t_begin:  # mj_step reset the data after a bad-acceleration warning
             raise SimulationDiverged(f"simulation diverged near t = {t_begin:.2f} s")
         self._place_drone()
@@ -384,6 +392,24 @@ class SimWorld:
             [local[0], local[1], float(self.terrain.height_at(local[0], local[1]))]
         )
         return float((pos + rot @ surface_local)[2])
+
+    def _cradle_push_n(self) -> float:
+        """Upward push of the robot on the stowage cradle, N. The wire and the cradle then
+        squeeze the robot between two parts of the drone: those forces cancel on the airframe,
+        which feels only the robot's weight (without this a jammed robot's kN-level contact
+        looked like a kN wire load to DroneSag)."""
+        d = self.data
+        if d.ncon == 0:
+            return 0.0
+        geoms = d.contact.geom
+        push = 0.0
+        for i in np.flatnonzero((geoms == self._cradle_geom).any(axis=1)):
+            mujoco.mj_contactForce(self.model, d, int(i), self._contact_force)
+            # Contact frame rows: normal (geom1 -> geom2) and tangents; the force acts on geom2.
+            f_world = d.contact.frame[i].reshape(3, 3).T @ self._contact_force[:3]
+            on_cradle = f_world if geoms[i, 1] == self._cradle_geom else -f_world
+            push += float(on_cradle[2])
+        return push
 
     def _robot_contacts(self) -> tuple[bool, bool]:
         """(on the ground, touching the case) from this step's contacts."""

@@ -84,3 +84,10 @@ def test_paired_difference_detects_shift():
     same = stats.paired_difference(base, base)
     assert same["ties"] == 20 and same["sign_test_p"] == 1.0
     assert math.isclose(same["median_diff"], 0.0)
+
+
+@pytest.mark.parametrize("n", [1, 7, 12, 30, 200])
+def test_wilson_ends_are_exact(n):
+    # A 0 % or 100 % rate must sit exactly on its interval's end (plots use rate - low).
+    assert stats.wilson_ci(0, n)[0] == 0.0
+    assert stats.wilson_ci(n, n)[1] == 1.0

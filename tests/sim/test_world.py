@@ -82,3 +82,20 @@ def test_moving_deck_follows_its_model():
     pos, rpy = world.deck.pose(world.data.time - world.model.opt.timestep)
     assert np.allclose(world.data.xpos[deck], pos, atol=0.01)
     assert world.data.xpos[deck][2] != 0.0
+
+
+def test_winch_gives_line_past_stall_and_the_drone_ignores_the_cradle_squeeze():
+    """Reeling a robot hard into the stowage cradle: the wire never holds much more than the
+    MX-64's stall tension for long, and the drone's sag sees only the robot's weight."""
+    world = SimWorld(sample_episode("grass", 1034))
+    stall = world.winch.stall_tension_n
+    world.winch.set_line_speed(-0.1)  # keep pulling at the stop
+    tensions, sags = [], []
+    for _ in range(200):
+        world.step()
+        tensions.append(world.winch.filtered_load_n)
+        sags.append(world.sag.z)
+    assert np.median(tensions[50:]) < stall
+    # 10 kg drone, 2 kg robot: the trim must not have absorbed a kN-level cradle squeeze.
+    assert world.sag.trim_n < 2 * 9.81 * 3
+    assert max(abs(z) for z in sags[50:]) < world.sag.max_sag_m
