@@ -407,6 +407,16 @@ class MissionManager:
             self._regaining_slack = False
             self._slack_goal_m = None
             self._enter(t, Phase.GROUND, f"slack paid, StartMission({self.attempt})")
+            self._watch_robot_and_target()
+
+    def _watch_robot_and_target(self) -> None:
+        """Hover between the drop point and the target: the robot walks along that line, so
+        both stay near the middle of the camera's frame."""
+        if self._target_xy is None:
+            return
+        f = self.p.ground_watch_fraction
+        (dx, dy), (tx, ty) = self._drop_xy, self._target_xy
+        self.flight.goto(dx + f * (tx - dx), dy + f * (ty - dy), self.p.hover_altitude_m)
 
     def _on_ground(self, t: float) -> None:
         for msg in self._inbox:

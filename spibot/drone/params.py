@@ -205,6 +205,15 @@ class DroneMissionParams(BaseModel):
     touchdown_dwell_s: float = Field(
         0.5, ge=0.0, description="Slack must last this long to count as touchdown (est.)."
     )
+    ground_watch_fraction: float = Field(
+        0.5,
+        ge=0.0,
+        le=1.0,
+        description="While the robot walks, hover this far along the line from the drop point "
+        "to the target (0 = stay over the drop point): with the camera fixed to the airframe "
+        "and the drone tilted 10-20 deg by the wind, a drone over the drop point lost the case "
+        "out of the frame as the robot neared it (est.).",
+    )
     slack_payout_m: float = Field(
         0.4,
         ge=0.0,

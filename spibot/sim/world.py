@@ -64,6 +64,14 @@ class WorldParams(BaseModel):
         "slip that rubber on plastic at a tenth of its friction budget does not have; noslip "
         "removes it. Off on the ground, where it costs 3-4x the step time on heightfields.",
     )
+    airborne_elliptic_cones: bool = Field(
+        True,
+        description="Elliptic friction cones while the robot holds the case off the ground: "
+        "the scene's pyramidal cones (cheaper on the ground's many contacts) cap friction at "
+        "mu/sqrt(2) along their diagonals, 29 % under the real Coulomb cone; lightly pressed "
+        "legs of an off-centre grip then slid and the case crept out during the 30 s reel-in "
+        "(all 6 false claims of 70 development missions retrieved with it).",
+    )
     drone_sag: bool = Field(
         True,
         description="Let the drone give vertically under wire tension (DroneSag). Off = an "
@@ -230,6 +238,7 @@ class SimWorld:
             self._deck_chunk_n = round(self.p.deck_table_chunk_s / m.opt.timestep)
             self._deck_tables: dict[int, tuple[np.ndarray, np.ndarray]] = {}
             self._write_deck(0.0)
+            self._put_target_on_deck()
 
         wind = spec.build_wind()
         self.wind = wind
@@ -295,6 +304,32 @@ class SimWorld:
             self._deck_tables = {chunk: table}  # keep only the current chunk
         return table
 
+    def _put_target_on_deck(self) -> None:
+        """Carry the case from the deck's rest frame into its pose at t = 0.
+
+        The scene places the case on the terrain as if the deck were at rest; the deck starts
+        wherever its motion is at t = 0 (up to ~0.3 m heave and a few degrees of roll/pitch
+        at SS3-SS4). Left there, the case began buried up to 6 cm in the deck plating, the
+        ultrasonic sensors saw a 4 cm "case" (under their 5 cm margin) and ship-deck missions
+        ended in target_lost."""
+        m, d = self.model, self.data
+        jid = m.body_jntadr[self._target_body]
+        adr, vadr = m.jnt_qposadr[jid], m.jnt_dofadr[jid]
+        pos, rpy = self.deck.pose(0.0)
+        rot = rotation_matrix(rpy)
+        deck_quat = np.zeros(4)
+        mujoco.mju_mat2Quat(deck_quat, rot.reshape(9))
+        local = d.qpos[adr : adr + 3].copy()
+        d.qpos[adr : adr + 3] = pos + rot @ local
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, deck_quat, d.qpos[adr + 3 : adr + 7].copy())
+        d.qpos[adr + 3 : adr + 7] = quat
+        lin, _ = self.deck.velocity(0.0)
+        omega = self.deck.angular_velocity(0.0, "world")
+        d.qvel[vadr : vadr + 3] = np.asarray(lin).reshape(3) + np.cross(
+            np.asarray(omega).reshape(3), rot @ local
+        )
+
     def _write_deck(self, t: float) -> None:
         n = self._deck_chunk_n
         k = round(t / self.model.opt.timestep)
@@ -343,6 +378,8 @@ class SimWorld:
         # noslip only for a case held in the air (cheap: a handful of contacts then).
         airborne_with_case = holding and not on_ground
         m.opt.noslip_iterations = self.p.airborne_noslip_iterations if airborne_with_case else 0
+        elliptic = airborne_with_case and self.p.airborne_elliptic_cones
+        m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if elliptic else mujoco.mjtCone.mjCONE_PYRAMIDAL
         self.detector.update(d.time, self.perception_truth)  # built only for a frame
         return float(d.time)
 

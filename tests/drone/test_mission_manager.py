@@ -499,3 +499,26 @@ def test_levels_and_dwell():
     d = Dwell(0.5)
     assert not d.update(0.0, True) and not d.update(0.4, True) and d.update(0.5, True)
     assert not d.update(0.6, False) and not d.update(1.0, True)
+
+
+def test_drone_watches_from_between_the_drop_point_and_the_target():
+    seen: list[tuple[str, np.ndarray]] = []
+    run(
+        [Attempt("grasp", 8.0)], on_tick=lambda t, w, m: seen.append((m.phase.value, w.goal.copy()))
+    )
+    ground_goals = {tuple(np.round(g, 6)) for phase, g in seen if phase == "ground"}
+    mid = ((DROP_XY[0] + TARGET_XY[0]) / 2, (DROP_XY[1] + TARGET_XY[1]) / 2)
+    assert len(ground_goals) == 1
+    (goal,) = ground_goals
+    assert goal[:2] == pytest.approx(mid)
+
+
+def test_ground_watch_fraction_zero_stays_over_the_drop_point():
+    seen: list[tuple[str, np.ndarray]] = []
+    run(
+        [Attempt("grasp", 8.0)],
+        params=DroneMissionParams(ground_watch_fraction=0.0),
+        on_tick=lambda t, w, m: seen.append((m.phase.value, w.goal.copy())),
+    )
+    goals = [g for phase, g in seen if phase == "ground"]
+    assert all(g[:2] == pytest.approx(DROP_XY) for g in goals)

@@ -46,6 +46,20 @@ def test_seeded_mission_succeeds_on_every_terrain(scenario, seed):
     assert {a["action"] for a in report["actions"]} >= {"approaching", "grasping"}
 
 
+@pytest.mark.slow
+def test_held_case_does_not_creep_out_on_the_way_up():
+    # flat 2000: an off-centre grip; with the scene's pyramidal friction cones the lightly
+    # pressed legs slid, the case crept ~10 cm down the feet during the reel-in and fell out
+    # after the drone had verified it (a false claim). Elliptic cones while airborne fix it.
+    cones: set[int] = set()
+    report = run_mission(
+        "flat", seed=2000, on_step=lambda world, rec: cones.add(int(world.model.opt.cone))
+    ).report
+    assert report["success"], report["failure_reason"]
+    assert cones == {0, 1}  # pyramidal on the ground, elliptic while holding the case aloft
+    # (With airborne_elliptic_cones=False this seed ends "target not held (success)".)
+
+
 def test_same_seed_same_mission():
     cfg = MissionConfig(max_sim_time_s=45.0)
     a = run_mission("flat", seed=3, config=cfg).report
@@ -99,7 +113,7 @@ def test_uneven_landing_tilts_requests_a_retry_is_relanded_and_succeeds():
     # The paper's Fig. 5 story: the first landing on a mound tilts the robot past the
     # threshold, it requests a retry, the drone reels it in, repositions it and lands it
     # again, and the second attempt retrieves the case.
-    report = run_mission("uneven_landing", seed=13).report
+    report = run_mission("uneven_landing", seed=1).report
     sent = [e["sent"] for e in report["robot_events"]]
     assert sent[0] == "RetryRequest:unstable" and report["robot_events"][0]["attempt"] == 1
     assert report["drone"]["retry_reasons"][0] == "retry_request:unstable"

@@ -34,3 +34,19 @@ def test_case_rests_on_its_feet_with_its_weight(scenario, seed):
         world.step()
     weight = world.model.body_subtreemass[world._target_body] * 9.81
     assert _case_support_n(world) == pytest.approx(weight, rel=0.3)
+
+
+@pytest.mark.parametrize("seed", [3, 8, 10])
+def test_case_starts_on_a_moving_deck_not_inside_it(seed):
+    # The deck starts wherever its heave/roll/pitch put it at t = 0; a case placed for the
+    # deck at rest began up to 6 cm inside the plating (ultrasonic saw a 4 cm case).
+    spec = sample_episode("ship_deck", seed)
+    world = SimWorld(spec)
+    start_offset = abs(world.deck.pose(0.0)[0][2])
+    lifts = []
+    for _ in range(100):
+        world.step()
+        lifts.append(world.truth().target_lift_m)
+    assert start_offset > 0.05  # these seeds start with the deck heaved up
+    assert min(lifts[25:]) > -0.005
+    assert max(lifts[25:]) < 0.02
