@@ -7,6 +7,7 @@ no threads, sleeps or wall clock. It only talks to the device protocols of `spib
 
 States (see docs/parameters.md for the diagram and the reasons):
 GOTO_DROP -> CALIB_LOWER -> CALIBRATE -> LOWER -> PAY_SLACK -> GROUND
+(settled over a point = StationHold; in GROUND the drone hovers half-way to the target)
 GROUND --GraspConfirmed--> LIFT --verified--> STOW -> SUCCEEDED
 GROUND --RetryRequest / link loss / ground timeout--> RETRACT [-> LINK_WAIT] -> REPOSITION -> LOWER
 LIFT --load says robot alone--> RETRACT ...;  STOW --target dropped--> RETRACT ...
