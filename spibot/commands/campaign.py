@@ -8,6 +8,7 @@ printed on the terminal) and ground_times.png / success.png.
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 from rich.console import Console
@@ -15,6 +16,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from spibot.config import ConfigError, load_model
+
+PARTIAL_ROWS = "missions.partial.jsonl"  # rows so far, in arrival order; gone once complete
 
 
 def _fmt(x: float | None, spec: str = ".1f") -> str:
@@ -228,11 +231,26 @@ def run_campaign_command(
             total=total,
             ok=0,
         )
-        ok = {"n": 0}
+        ok = {"n": 0, "done": 0}
+        t0 = time.perf_counter()
+        # Off a terminal (nohup, CI, a cluster job) rich draws no bar: print a line every ~5 %.
+        every = max(1, total // 20)
+        # Rows as they arrive, flushed one by one: an interrupted campaign keeps what it ran.
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        partial = open(out / PARTIAL_ROWS, "w")  # noqa: SIM115 - closed after the run
 
         def on_result(row: dict) -> None:
             ok["n"] += int(row["success"])
+            ok["done"] += 1
             progress.update(task, advance=1, ok=ok["n"])
+            partial.write(json.dumps(row) + "\n")
+            partial.flush()
+            if not console.is_terminal and (ok["done"] % every == 0 or ok["done"] == total):
+                console.print(
+                    f"{ok['done']}/{total} missions done, {ok['n']} retrieved, "
+                    f"{time.perf_counter() - t0:.0f} s"
+                )
 
         try:
             result = run_campaign(
@@ -249,6 +267,8 @@ def run_campaign_command(
             )
         except CampaignError as error:
             raise ConfigError(str(error)) from None
+        finally:
+            partial.close()
     summary = result.summary
     console.print(_rich("Per planner", *planner_table(summary)))
     console.print(_rich("Failures by reason", *failure_table(summary)))
@@ -261,6 +281,7 @@ def run_campaign_command(
     if errors:
         console.print(f"[red]{errors} missions raised an error; see 'error' in missions.jsonl[/]")
     paths = write_campaign(summary, result.rows, out)
+    (out / PARTIAL_ROWS).unlink(missing_ok=True)  # missions.jsonl has them all, in order
     console.print("wrote " + ", ".join(str(p) for p in paths))
     return summary
 

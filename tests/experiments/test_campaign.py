@@ -255,7 +255,11 @@ def test_campaign_command_writes_files(tmp_path):
     assert len((out / "missions.jsonl").read_text().splitlines()) == 12
     md = (out / "summary.md").read_text()
     assert "affordance vs fsm" in md and "| planner |" in md
-    assert "Per planner" in (tmp_path / "console.txt").read_text()
+    printed = (tmp_path / "console.txt").read_text()
+    assert "Per planner" in printed
+    # Not a terminal: plain progress lines instead of a bar; the partial rows file is gone.
+    assert "12/12 missions done" in printed
+    assert not (out / "missions.partial.jsonl").exists()
     with pytest.raises(ConfigError, match="planner"):
         run_campaign_command("smoke", 1, "nope", 1, "local", None, 0, tmp_path / "x")
     with pytest.raises(ConfigError, match="backend"):
