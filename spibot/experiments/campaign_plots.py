@@ -79,8 +79,8 @@ def plot_success(summary: dict, path: Path) -> Path:
             rate = g["success_rate"] if g else np.nan
             ci = g["success_ci95"] if g else [np.nan, np.nan]
             rates.append(rate)
-            lo.append(max(0.0, rate - ci[0]))  # matplotlib refuses negative error bars
-            hi.append(max(0.0, ci[1] - rate))
+            lo.append(rate - ci[0])  # >= 0: wilson_ci returns exact 0 / 1 at the ends
+            hi.append(ci[1] - rate)
         ax.bar(
             x + (k - (len(planners) - 1) / 2) * width,
             rates,

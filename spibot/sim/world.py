@@ -70,7 +70,8 @@ class WorldParams(BaseModel):
         "the scene's pyramidal cones (cheaper on the ground's many contacts) cap friction at "
         "mu/sqrt(2) along their diagonals, 29 % under the real Coulomb cone; lightly pressed "
         "legs of an off-centre grip then slid and the case crept out during the 30 s reel-in "
-        "(all 6 false claims of 70 development missions retrieved with it).",
+        "(the 5 false-claim seeds probed all became retrievals; on 70 development missions "
+        "false claims went 6 -> 1).",
     )
     drone_sag: bool = Field(
         True,
@@ -316,19 +317,13 @@ class SimWorld:
         jid = m.body_jntadr[self._target_body]
         adr, vadr = m.jnt_qposadr[jid], m.jnt_dofadr[jid]
         pos, rpy = self.deck.pose(0.0)
-        rot = rotation_matrix(rpy)
-        deck_quat = np.zeros(4)
-        mujoco.mju_mat2Quat(deck_quat, rot.reshape(9))
-        local = d.qpos[adr : adr + 3].copy()
-        d.qpos[adr : adr + 3] = pos + rot @ local
+        lever = rotation_matrix(rpy) @ d.qpos[adr : adr + 3]  # deck origin -> case, world
+        d.qpos[adr : adr + 3] = pos + lever
         quat = np.zeros(4)
-        mujoco.mju_mulQuat(quat, deck_quat, d.qpos[adr + 3 : adr + 7].copy())
+        mujoco.mju_mulQuat(quat, self.deck.quat(0.0), d.qpos[adr + 3 : adr + 7].copy())
         d.qpos[adr + 3 : adr + 7] = quat
-        lin, _ = self.deck.velocity(0.0)
-        omega = self.deck.angular_velocity(0.0, "world")
-        d.qvel[vadr : vadr + 3] = np.asarray(lin).reshape(3) + np.cross(
-            np.asarray(omega).reshape(3), rot @ local
-        )
+        lin, _ = self.deck.velocity(0.0)  # the case rides along: no jolt at the first contact
+        d.qvel[vadr : vadr + 3] = lin + np.cross(self.deck.angular_velocity(0.0, "world"), lever)
 
     def _write_deck(self, t: float) -> None:
         n = self._deck_chunk_n
