@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from spibot.link.app_messages import RobotStatus, StartMission, TargetPose
+from spibot.core.messages import RobotStatus, StartMission, TargetPose
 from spibot.link.endpoint import LinkEndpoint
 from spibot.link.sik_channel import LinkParams, SikChannel
 from spibot.logs.mcap_log import McapLog

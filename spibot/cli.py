@@ -14,6 +14,7 @@ from typing import Annotated
 import typer
 
 from spibot.config import ConfigError
+from spibot.core.planners import PLANNER_NAMES
 
 app = typer.Typer(
     help="SPIBOT: drone-tethered hexapod gripper. Selection, simulation, missions, campaigns.",
@@ -21,8 +22,6 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-
-PLANNERS = ("affordance", "fsm", "bt")
 
 ConfigOpt = Annotated[
     Path | None, typer.Option("--config", help="YAML file overriding default parameters.")
@@ -35,7 +34,7 @@ def _fail(message: str, code: int = 2) -> None:
 
 
 def _check_planner(name: str, allow_all: bool = False) -> None:
-    allowed = PLANNERS + (("all",) if allow_all else ())
+    allowed = PLANNER_NAMES + (("all",) if allow_all else ())
     if name not in allowed:
         _fail(f"--planner must be one of {', '.join(allowed)}, not {name!r}")
 

@@ -9,9 +9,9 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from spibot.config import load_model
-from spibot.core.scenarios import scenario_params
 from spibot.experiments.mission import MissionConfig, run_mission
 from spibot.experiments.plots import plot_timeline, plot_trajectory
+from spibot.world.scenarios import scenario_params
 
 
 def run_mission_command(

@@ -170,8 +170,8 @@ def _walk_in_world(
     The robot stands at the episode's landing point facing away from the case, with the wire
     slack, so it walks free of the case for a few metres.
     """
-    from spibot.core.scenarios import sample_episode
     from spibot.sim.world import SimWorld
+    from spibot.world.scenarios import sample_episode
 
     spec = sample_episode(terrain, seed)  # ConfigError for unknown names
     world = SimWorld(spec)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-GRAVITY_MPS2 = 9.80665
+from spibot.core.constants import STANDARD_GRAVITY_MPS2
 
 # FSR402 datasheet / Interlink integration guide: (force N, resistance Ohm).
 DATASHEET_POINTS: tuple[tuple[float, float], ...] = (
@@ -184,7 +184,7 @@ def expected_counts_for_mass(
     mass_kg: float,
     params: ForceSensorParams,
     part: FsrPart | None = None,
-    g: float = GRAVITY_MPS2,
+    g: float = STANDARD_GRAVITY_MPS2,
 ) -> int:
     """Counts when `mass_kg` hangs still from the tether (0 = slack)."""
     return counts_for_tether_force(mass_kg * g, params, part)

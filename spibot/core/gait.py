@@ -20,6 +20,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from spibot.core import leg_geometry as geo
+from spibot.core.constants import CONTROL_PERIOD_S
 
 TRIPOD_A = np.array([True, False, True, False, True, False])  # lf, rm, lr  (canonical order)
 _SIDE = np.where(geo.IS_LEFT, 1.0, -1.0)
@@ -57,7 +58,9 @@ class GaitParams(BaseModel):
     ramp_time_s: float = Field(
         0.6, gt=0, description="Time for the stride to grow from 0 to full (smooth start/stop)."
     )
-    tick_s: float = Field(0.02, gt=0, description="Control tick (JetHexa and the sim: 50 Hz).")
+    tick_s: float = Field(
+        CONTROL_PERIOD_S, gt=0, description="Control tick (JetHexa and the sim: 50 Hz)."
+    )
     servo_max_speed_radps: float = Field(
         SERVO_MAX_SPEED_RADPS, gt=0, description="HX-35H no-load speed 0.18 s/60 deg."
     )

@@ -23,11 +23,9 @@ from collections.abc import Callable
 from enum import StrEnum
 from typing import Protocol
 
-from spibot.devices import DroneFlight, TargetDetector, Winch, WinchReading
-from spibot.drone.params import DroneMissionParams, G
-from spibot.drone.station_hold import StationHold
-from spibot.drone.tether_load import Dwell, LoadLevels, LoadState, TetherLoadFilter
-from spibot.link.app_messages import (
+from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.load_state import LoadState
+from spibot.core.messages import (
     AbortMission,
     AppMessage,
     GraspConfirmed,
@@ -36,6 +34,10 @@ from spibot.link.app_messages import (
     StartMission,
     TargetPose,
 )
+from spibot.devices import DroneFlight, TargetDetector, Winch, WinchReading
+from spibot.drone.params import DroneMissionParams
+from spibot.drone.station_hold import StationHold
+from spibot.drone.tether_load import Dwell, LoadLevels, TetherLoadFilter
 
 log = logging.getLogger(__name__)
 
@@ -227,7 +229,7 @@ class MissionManager:
             "retries": self.retries,
             "retry_reasons": list(self.retry_reasons),
             "hanging_load_n": hanging,
-            "robot_mass_est_kg": hanging / G if hanging is not None else None,
+            "robot_mass_est_kg": hanging / GRAVITY_MPS2 if hanging is not None else None,
             "verified_load_n": self._verified_load_n,
             "first_descent_start_t": first,
             "times": times,
@@ -361,7 +363,7 @@ class MissionManager:
             return
         self._command(0.0)
         hanging = statistics.median(self._samples) if self._samples else 0.0
-        mass = hanging / G
+        mass = hanging / GRAVITY_MPS2
         if not self.p.robot_mass_min_kg <= mass <= self.p.robot_mass_max_kg:
             self._give_up(t, Outcome.CALIBRATION_FAILED, f"hanging load {hanging:.1f} N")
             return
@@ -565,7 +567,7 @@ class MissionManager:
     def _on_stow(self, t: float) -> None:
         assert self._stow_m is not None
         self._dwell_a.duration_s = self.p.drop_dwell_s
-        if self._dwell_a.update(t, self.load_state is not LoadState.WITH_TARGET):
+        if self._dwell_a.update(t, self.load_state is not LoadState.HANGING_WITH_TARGET):
             self.claimed_success = False
             self._retract(t, "target_dropped")
             return
@@ -582,7 +584,10 @@ class MissionManager:
         state = self.load_state
         self._dwell_a.duration_s = self.p.touchdown_dwell_s
         self._dwell_b.duration_s = self.p.touchdown_dwell_s
-        if self._dwell_b.update(t, state is LoadState.WITH_TARGET) and not self.claimed_success:
+        if (
+            self._dwell_b.update(t, state is LoadState.HANGING_WITH_TARGET)
+            and not self.claimed_success
+        ):
             # The robot holds the target although no grasp was confirmed (message lost).
             self._samples = []
             self.times["grasp_confirmed"].append(t)

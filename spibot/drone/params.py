@@ -10,7 +10,7 @@ import math
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-G = 9.81  # m/s^2
+from spibot.core.constants import GRAVITY_MPS2
 
 
 class DroneMissionParams(BaseModel):
@@ -290,7 +290,11 @@ class DroneMissionParams(BaseModel):
     @property
     def design_load_n(self) -> float:
         """(robot + target) * g * dynamic factor."""
-        return (self.robot_mass_design_kg + self.target_mass_kg) * G * self.dynamic_load_factor
+        return (
+            (self.robot_mass_design_kg + self.target_mass_kg)
+            * GRAVITY_MPS2
+            * self.dynamic_load_factor
+        )
 
     @property
     def line_speed_limit_mps(self) -> float:
@@ -299,7 +303,7 @@ class DroneMissionParams(BaseModel):
 
     @property
     def target_weight_n(self) -> float:
-        return self.target_mass_kg * G
+        return self.target_mass_kg * GRAVITY_MPS2
 
     @model_validator(mode="after")
     def _check_consistency(self) -> DroneMissionParams:

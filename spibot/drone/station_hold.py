@@ -2,7 +2,7 @@
 
 In gusts a heavy multirotor cannot hold a fixed 0.2 m circle: its position loop leaves a
 gust-driven error of 0.2-0.4 m (median) in 6-10 m/s wind with 25-40 % turbulence (the station-
-keeping model of spibot.core.wind), slow enough that waiting does not help. A mission that
+keeping model of spibot.world.wind), slow enough that waiting does not help. A mission that
 insists on 0.2 m never starts (the `hard` suite's `flight_timeout`). What the drop needs is
 "the autopilot got there and is now holding as well as it can": once the drone has been within
 the nominal tolerance, it counts as settled when it stays within

@@ -12,13 +12,8 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from enum import StrEnum
 
-
-class LoadState(StrEnum):
-    SLACK = "slack"  # robot resting on the surface (or tether cut)
-    HANGING = "hanging"  # robot alone on the wire
-    WITH_TARGET = "with_target"  # robot plus (most of) the target's weight
+from spibot.core.load_state import LoadState
 
 
 class TetherLoadFilter:
@@ -70,7 +65,7 @@ class LoadLevels:
         if load_n < self.slack_below_n:
             return LoadState.SLACK
         if load_n > self.target_above_n:
-            return LoadState.WITH_TARGET
+            return LoadState.HANGING_WITH_TARGET
         return LoadState.HANGING
 
 

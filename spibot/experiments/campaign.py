@@ -38,14 +38,14 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from spibot.config import ConfigError, format_validation_error, load_model
-from spibot.core.perception import PerceptionParams
-from spibot.core.scenarios import EpisodeSpec, ScenarioParams, sample_episode, scenario_params
+from spibot.core.planners import PLANNER_NAMES
 from spibot.experiments import stats
 from spibot.experiments.mission import MissionConfig
 from spibot.experiments.oracle import mission_oracle
+from spibot.world.perception_model import PerceptionParams
+from spibot.world.scenarios import EpisodeSpec, ScenarioParams, sample_episode, scenario_params
 
 SUITES_DIR = Path(__file__).with_name("suites")
-PLANNERS: tuple[str, ...] = ("affordance", "fsm", "bt")
 REAL_MISSION = "spibot.experiments.campaign:simulate_mission"
 # Row fields that measure the machine, not the mission: excluded from every aggregate.
 TIMING_FIELDS: tuple[str, ...] = ("wall_time_s", "cpu_time_s", "worker")
@@ -82,7 +82,7 @@ class SuiteEntry(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    scenario: str = Field(description="Scenario name (spibot.core.scenarios.SCENARIO_NAMES).")
+    scenario: str = Field(description="Scenario name (spibot.world.scenarios.SCENARIO_NAMES).")
     sea_state: Literal["SS2", "SS3", "SS4"] | None = Field(
         None, description="Sea state of ship_deck (WMO SS2-SS4)."
     )
@@ -335,8 +335,8 @@ def make_jobs(
         raise CampaignError(f"--seed-base must be >= 0, not {seed_base}")
     planners = list(planners)
     for name in planners:
-        if name not in PLANNERS:
-            raise CampaignError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}, all")
+        if name not in PLANNER_NAMES:
+            raise CampaignError(f"unknown planner {name!r}; valid: {', '.join(PLANNER_NAMES)}, all")
     configs = {j: suite.mission_config(j, base_config) for j in range(len(suite.entries))}
     assignment = suite.assignment(n)
     return [
@@ -349,9 +349,9 @@ def make_jobs(
 def planners_for(name: str) -> list[str]:
     """`all` -> the three planners; a single name -> [name]."""
     if name == "all":
-        return list(PLANNERS)
-    if name not in PLANNERS:
-        raise CampaignError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}, all")
+        return list(PLANNER_NAMES)
+    if name not in PLANNER_NAMES:
+        raise CampaignError(f"unknown planner {name!r}; valid: {', '.join(PLANNER_NAMES)}, all")
     return [name]
 
 
@@ -535,7 +535,7 @@ def _paired(rows_a: list[dict], rows_b: list[dict]) -> dict:
 def aggregate(rows: list[dict]) -> dict:
     """The deterministic part of summary.json from mission rows (any order)."""
     rows = sorted(rows, key=lambda r: (r["planner"], r["seed"]))
-    planners = sorted({r["planner"] for r in rows}, key=lambda p: (PLANNERS + (p,)).index(p))
+    planners = sorted({r["planner"] for r in rows}, key=lambda p: (PLANNER_NAMES + (p,)).index(p))
     per = {p: [r for r in rows if r["planner"] == p] for p in planners}
     by_entry: dict[str, dict] = {}
     for p in planners:

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.core.constants import CONTROL_PERIOD_S
 from spibot.core.planners import make_planner
-from spibot.core.scenarios import EpisodeSpec, sample_episode
 from spibot.core.selection import SelectionParams
 from spibot.drone.mission_manager import MissionManager
 from spibot.drone.params import DroneMissionParams
@@ -28,6 +28,7 @@ from spibot.link.sik_channel import LinkParams, SikChannel
 from spibot.logs.mcap_log import McapLog
 from spibot.robot.runtime import Mode, RobotDevices, RobotRuntime, RuntimeParams
 from spibot.sim.world import SimulationDiverged, SimWorld, WorldParams
+from spibot.world.scenarios import EpisodeSpec, sample_episode
 
 
 class MissionConfig(BaseModel):
@@ -76,7 +77,7 @@ def _segments(labels: list[tuple[float, str, int]], t_end: float) -> list[dict]:
 def _held_and_lifted(world: SimWorld, cfg: MissionConfig) -> tuple[bool, bool]:
     touching = False
     lifted = True
-    for _ in range(round(cfg.success_hold_s / 0.02)):
+    for _ in range(round(cfg.success_hold_s / CONTROL_PERIOD_S)):
         world.winch.set_line_speed(0.0)
         world.step()
         truth = world.truth()

@@ -18,14 +18,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from spibot.core.angles import wrap_angle
 from spibot.core.gait import GaitParams, max_forward_speed_mps, max_yaw_rate_radps
 from spibot.robot.behaviours import BehaviourParams
-
-
-def _wrap(angle: float) -> float:
-    """Angle wrapped into (-pi, pi]."""
-    a = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if a == -math.pi else a
 
 
 def grasp_time_s(behaviour: BehaviourParams | None = None) -> float:
@@ -70,7 +65,7 @@ def oracle_bound(
     b = behaviour or BehaviourParams()
     dx, dy = target_xy[0] - robot_xy[0], target_xy[1] - robot_xy[1]
     distance = math.hypot(dx, dy)
-    heading_error = _wrap(math.atan2(dy, dx) - robot_yaw) if distance > 0 else 0.0
+    heading_error = wrap_angle(math.atan2(dy, dx) - robot_yaw) if distance > 0 else 0.0
     gait: GaitParams = b.gait
     turn = abs(heading_error) / max_yaw_rate_radps(gait)
     walk = distance / max_forward_speed_mps(gait)

@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from spibot.core.constants import STANDARD_GRAVITY_MPS2
 from spibot.devices import ImuReading
 
 REG_SMPLRT_DIV = 0x19
@@ -33,7 +34,6 @@ REG_GYRO_XOUT_H = 0x43
 REG_PWR_MGMT_1 = 0x6B
 REG_WHO_AM_I = 0x75
 WHO_AM_I_VALUE = 0x68
-STANDARD_GRAVITY = 9.80665
 
 ACCEL_RANGES_G: dict[int, tuple[int, float]] = {
     2: (0, 16384.0),
@@ -115,7 +115,7 @@ def remap(vector: tuple[float, float, float], axis_map: tuple[str, str, str]):
 def convert_burst(data: list[int], config: Mpu6050Config) -> tuple[tuple, tuple, float]:
     """14 bytes from 0x3B -> (accel m/s^2, gyro rad/s, temperature C), in the body frame."""
     raw = [word(data[i], data[i + 1]) for i in range(0, 14, 2)]
-    a_scale = STANDARD_GRAVITY / accel_lsb_per_g(config.accel_range_g)
+    a_scale = STANDARD_GRAVITY_MPS2 / accel_lsb_per_g(config.accel_range_g)
     g_scale = math.radians(1.0) / gyro_lsb_per_dps(config.gyro_range_dps)
     accel = remap((raw[0] * a_scale, raw[1] * a_scale, raw[2] * a_scale), config.axis_map)
     gyro = remap((raw[4] * g_scale, raw[5] * g_scale, raw[6] * g_scale), config.axis_map)

@@ -25,7 +25,7 @@ from enum import IntEnum
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from spibot.link.app_messages import (
+from spibot.core.messages import (
     AbortMission,
     AppMessage,
     GraspConfirmed,

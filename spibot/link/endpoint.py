@@ -29,9 +29,9 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pymavlink.dialects.v20 import common as mavlink2
 
+from spibot.core.messages import AbortMission, AppMessage
 from spibot.devices import RadioPort
 from spibot.link import codec
-from spibot.link.app_messages import AbortMission, AppMessage
 
 SIGNING_EPOCH_UNIX_S = 1420070400  # MAVLink signing timestamps count from 2015-01-01 UTC
 SIK_SOURCE = (ord("3"), mavlink2.MAV_COMP_ID_TELEMETRY_RADIO)  # SiK's RADIO_STATUS sender

@@ -24,11 +24,9 @@ from typing import Protocol
 from pydantic import BaseModel, ConfigDict, Field
 
 from spibot.core.actions import Action
+from spibot.core.constants import CONTROL_PERIOD_S
 from spibot.core.estimation.estimator import EstimatorParams, MissionEvent, MissionStateEstimator
-from spibot.core.planners import make_planner
-from spibot.core.planners.base import Planner
-from spibot.devices import ForceSensor, Imu, Rangefinder, ServoBus
-from spibot.link.app_messages import (
+from spibot.core.messages import (
     AbortMission,
     AppMessage,
     GraspConfirmed,
@@ -38,6 +36,9 @@ from spibot.link.app_messages import (
     StartMission,
     TargetPose,
 )
+from spibot.core.planners import make_planner
+from spibot.core.planners.base import Planner
+from spibot.devices import ForceSensor, Imu, Rangefinder, ServoBus
 from spibot.logs.mcap_log import McapLog
 from spibot.robot.behaviours import BehaviourParams, Behaviours
 
@@ -60,7 +61,9 @@ class Mode(StrEnum):
 class RuntimeParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    tick_s: float = Field(0.02, gt=0, description="50 Hz, as the JetHexa's own control loop.")
+    tick_s: float = Field(
+        CONTROL_PERIOD_S, gt=0, description="50 Hz, as the JetHexa's own control loop."
+    )
     status_period_s: float = Field(
         0.5, gt=0, description="RobotStatus to the drone at 2 Hz (the drone wants >= 1 Hz)."
     )

@@ -26,10 +26,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spibot.config import ConfigError
 from spibot.core import leg_geometry as geo
+from spibot.core.constants import PHYSICS_TIMESTEP_S
 
 ASSET_DIR = Path(__file__).parent / "assets" / "spibot"
 ROBOT_FILE = "spibot.xml"
-TIMESTEP_S = 0.002  # docs/architecture.md: 2 ms physics step
 # Body-origin height when standing on flat ground in the zero (open) posture, plus 2 mm drop.
 ROBOT_START_Z = float(-geo.LIFT_AXIS_Z + geo.TIBIA_LENGTH + geo.FOOT_RADIUS + 0.002)
 
@@ -208,7 +208,7 @@ def compose_scene_xml(name: str, parts: SceneParts, options: SceneOptions) -> st
         # impratio 30: a held case does not creep (< 1 mm in 3 s; impratio 1-10 let it slide
         # ~1 mm/s), at 2/3 of the elliptic cones' cost. Keep the default solver tolerance
         # (1e-8): 1e-6 saves ~5 % but lets a held case creep ~0.4 mm/s.
-        f'  <option timestep="{TIMESTEP_S}" integrator="Euler" cone="pyramidal" impratio="30"/>',
+        f'  <option timestep="{PHYSICS_TIMESTEP_S}" integrator="Euler" cone="pyramidal" impratio="30"/>',
         '  <visual><global offwidth="1280" offheight="960"/>'
         '<headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/></visual>',
         "  <asset>",
@@ -263,7 +263,7 @@ def export_scene(
 
 def all_scenario_names() -> tuple[str, ...]:
     """Every name export_scene accepts: the robot-only scenes and the world's scenarios."""
-    from spibot.core.scenarios import scenario_names as world_names
+    from spibot.world.scenarios import scenario_names as world_names
 
     return tuple(sorted(set(scenario_names()) | set(world_names())))
 

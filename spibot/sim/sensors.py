@@ -19,11 +19,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from spibot.core import fsr_model
-from spibot.core.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
+from spibot.core.constants import STANDARD_GRAVITY_MPS2
 from spibot.core.fsr_model import ForceSensorParams
 from spibot.devices import ForceReading, ImuReading, RangeReading
-
-GRAVITY_MPS2 = 9.80665
+from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
 
 def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
@@ -442,7 +441,7 @@ class SimImu:
         # Per-unit errors, drawn once (the "part" of this seed).
         limit = np.array(p.accel_bias_limit_mg)
         bias_mg = np.clip(rng.normal(0.0, p.accel_bias_sigma_mg), -limit, limit)
-        self.accel_bias_mps2 = bias_mg * 1e-3 * GRAVITY_MPS2
+        self.accel_bias_mps2 = bias_mg * 1e-3 * STANDARD_GRAVITY_MPS2
         self.gyro_bias_radps = np.radians(rng.normal(0.0, p.gyro_bias_sigma_dps, 3))
         scale = 1.0 + np.clip(rng.normal(0.0, p.scale_error_sigma, 6), -0.03, 0.03)
         angles = np.radians(rng.normal(0.0, p.misalignment_sigma_deg, 3))
@@ -460,11 +459,15 @@ class SimImu:
         self._bias = np.concatenate((self.accel_bias_mps2, self.gyro_bias_radps))
         # White noise after the DLPF: sigma = density * sqrt(pi/2 * f_c) (first-order ENBW).
         enbw = math.sqrt(math.pi / 2.0 * p.dlpf_hz)
-        acc_sigma = p.accel_noise_ug_rthz * 1e-6 * GRAVITY_MPS2 * enbw
+        acc_sigma = p.accel_noise_ug_rthz * 1e-6 * STANDARD_GRAVITY_MPS2 * enbw
         gyro_sigma = math.radians(p.gyro_noise_dps_rthz) * enbw
         self._sigma = np.repeat([acc_sigma, gyro_sigma], 3)
         self._lsb = np.repeat(
-            [p.accel_range_g * GRAVITY_MPS2 / 32768.0, math.radians(p.gyro_range_dps) / 32768.0], 3
+            [
+                p.accel_range_g * STANDARD_GRAVITY_MPS2 / 32768.0,
+                math.radians(p.gyro_range_dps) / 32768.0,
+            ],
+            3,
         )
         self._idx = np.r_[self._acc_adr : self._acc_adr + 3, self._gyro_adr : self._gyro_adr + 3]
         if self._gyro_adr == self._acc_adr + 3:  # the usual layout: one slice, no gather

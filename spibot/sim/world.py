@@ -17,12 +17,10 @@ import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from spibot.core.deck_motion import rotation_matrix
-from spibot.core.faults import SensorFaults
+from spibot.core.angles import wrap_angle
+from spibot.core.constants import CONTROL_PERIOD_S
 from spibot.core.leg_geometry import JOINT_NAMES
-from spibot.core.perception import PerceptionTruth, PlanarPose
 from spibot.core.postures import Posture, posture_joints
-from spibot.core.scenarios import EpisodeSpec
 from spibot.sim.scene import robot_assets
 from spibot.sim.sensors import make_robot_sensors
 from spibot.sim.servo_bus import SimServoBus
@@ -33,8 +31,11 @@ from spibot.sim.world_scene import (
     heightfield_bytes,
     terrain_file,
 )
+from spibot.world.deck_motion import rotation_matrix
+from spibot.world.faults import SensorFaults
+from spibot.world.perception_model import PerceptionTruth, PlanarPose
+from spibot.world.scenarios import EpisodeSpec
 
-CONTROL_DT_S = 0.02
 AIR_DENSITY = 1.225
 
 
@@ -201,7 +202,7 @@ class SimWorld:
         self.model = mujoco.MjModel.from_xml_string(self.xml, assets=assets)
         self.data = mujoco.MjData(self.model)
         m, d = self.model, self.data
-        self.n_substeps = round(CONTROL_DT_S / m.opt.timestep)
+        self.n_substeps = round(CONTROL_PERIOD_S / m.opt.timestep)
         # The servo ramp is written twice per tick (B's measurement: every step costs ~15 %
         # speed for no visible difference at 5.8 rad/s over 10 ms).
         self.servo_write_every = max(1, self.n_substeps // 2)
@@ -342,8 +343,8 @@ class SimWorld:
         # The drone (and the winch site on it) moves smoothly: interpolate its pose over the
         # substeps, since a 20 ms jump of the wire's end would jerk the stiff tether.
         start = self._mocap_pos.copy()
-        self.flight.advance(CONTROL_DT_S)
-        t_end = d.time + CONTROL_DT_S
+        self.flight.advance(CONTROL_PERIOD_S)
+        t_end = d.time + CONTROL_PERIOD_S
         end = self.drone_position(t_end)
         path = start + (end - start) * self._substep_frac  # one row per substep
         deck = self.deck is not None
@@ -475,7 +476,7 @@ class SimWorld:
         ryaw, tyaw = self._yaw(self._robot_body), self._yaw(self._target_body)
         c, s = math.cos(tyaw), math.sin(tyaw)
         dx, dy = rx - tx, ry - ty
-        rel = (c * dx + s * dy, -s * dx + c * dy, _wrap(ryaw - tyaw))
+        rel = (c * dx + s * dy, -s * dx + c * dy, wrap_angle(ryaw - tyaw))
         zaxis = d.xmat[self._robot_body][6:9]
         tilt = math.acos(max(-1.0, min(1.0, float(zaxis[2]))))
         lift = tz - self._target_half_h - self.surface_z_below(tx, ty)
@@ -497,10 +498,6 @@ class SimWorld:
     @property
     def rangefinders(self) -> list:
         return [self.sensors.us_front, self.sensors.us_rear]
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:

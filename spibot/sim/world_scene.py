@@ -1,7 +1,7 @@
 """Scenes of the retrieval world: terrain (heightfield), moving deck, target, drone and tether.
 
 Builds on `spibot.sim.scene` (robot include, target, drone, tether) for the scenarios of
-`spibot.core.scenarios`: each (scenario, seed) gives one EpisodeSpec, and this module turns it
+`spibot.world.scenarios`: each (scenario, seed) gives one EpisodeSpec, and this module turns it
 into MJCF text plus the heightfield file `terrain.bin` (MuJoCo's binary hfield format:
 int32 nrow, int32 ncol, float32 heights) that sits beside the scene.
 
@@ -16,9 +16,9 @@ import struct
 
 import numpy as np
 
-from spibot.core.scenarios import EpisodeSpec
-from spibot.core.terrain import Heightfield
 from spibot.sim.scene import SceneOptions, SceneParts, compose_scene_xml
+from spibot.world.scenarios import EpisodeSpec
+from spibot.world.terrain import Heightfield
 
 DECK_MOVES = ("pontoon", "SS1", "SS2", "SS3", "SS4")
 
@@ -118,8 +118,8 @@ def surface_height(terrain: Heightfield, x: float, y: float) -> float:
 
 def world_scene_files(scenario: str, seed: int) -> tuple[str, dict[str, bytes]]:
     """The scene XML of (scenario, seed) and the extra files it needs beside it."""
-    from spibot.core.scenarios import sample_episode
     from spibot.sim.winch import SimWinchParams
+    from spibot.world.scenarios import sample_episode
 
     spec = sample_episode(scenario, seed)  # ConfigError for unknown names
     terrain = spec.build_terrain()

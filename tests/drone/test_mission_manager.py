@@ -19,11 +19,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from spibot.devices import TargetObservation, WinchReading
-from spibot.drone.mission_manager import MissionManager, Outcome, Phase
-from spibot.drone.params import DroneMissionParams, G
-from spibot.drone.tether_load import Dwell, LoadLevels, LoadState, TetherLoadFilter
-from spibot.link.app_messages import (
+from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.load_state import LoadState
+from spibot.core.messages import (
     AbortMission,
     GraspConfirmed,
     RetryReason,
@@ -32,6 +30,10 @@ from spibot.link.app_messages import (
     StartMission,
     TargetPose,
 )
+from spibot.devices import TargetObservation, WinchReading
+from spibot.drone.mission_manager import MissionManager, Outcome, Phase
+from spibot.drone.params import DroneMissionParams
+from spibot.drone.tether_load import Dwell, LoadLevels, TetherLoadFilter
 
 DT = 0.05  # 20 Hz manager rate
 TARGET_XY = (1.0, 0.0)
@@ -83,9 +85,9 @@ class FakeWorld:
         clearance = self.robot_clearance()
         if clearance <= 0.0:
             return 0.3  # wire weight
-        load = self.m_robot * G
+        load = self.m_robot * GRAVITY_MPS2
         if self.holding_target and clearance > 0.1:  # target hangs 0.1 m under the robot
-            load += self.m_target * G
+            load += self.m_target * GRAVITY_MPS2
         if self.paid_out < 0.02:
             load += 15.0  # stowed: platelet pressed against the stop
         return load
@@ -281,7 +283,7 @@ def test_retry_then_grasp_succeeds_on_attempt_two():
     times = s["times"]
     assert times["descent_start"][0] < times["touchdown"][0] < times["start_sent"][0]
     assert times["grasp_confirmed"][0] < times["lifted"][0] < times["verified"][0]
-    assert s["verified_load_n"] > s["hanging_load_n"] + 0.5 * 1.0 * G
+    assert s["verified_load_n"] > s["hanging_load_n"] + 0.5 * 1.0 * GRAVITY_MPS2
     json.dumps(s)  # plain data for the report
 
 
@@ -312,7 +314,7 @@ def test_target_poses_streamed_during_ground_phase_only():
 def test_calibration_learns_the_hanging_load():
     for mass in (1.8, 2.5):
         mgr, *_ = run([Attempt("grasp", 3.0)], m_robot=mass, seed=3)
-        assert mgr.summary()["hanging_load_n"] == pytest.approx(mass * G, abs=1.0)
+        assert mgr.summary()["hanging_load_n"] == pytest.approx(mass * GRAVITY_MPS2, abs=1.0)
 
 
 def test_calibration_out_of_bounds_never_lowers():
@@ -495,7 +497,7 @@ def test_levels_and_dwell():
     levels = LoadLevels.from_hanging(20.0, 0.25, 9.81, 0.5)
     assert levels.classify(4.0) is LoadState.SLACK
     assert levels.classify(20.0) is LoadState.HANGING
-    assert levels.classify(25.0) is LoadState.WITH_TARGET
+    assert levels.classify(25.0) is LoadState.HANGING_WITH_TARGET
     d = Dwell(0.5)
     assert not d.update(0.0, True) and not d.update(0.4, True) and d.update(0.5, True)
     assert not d.update(0.6, False) and not d.update(1.0, True)

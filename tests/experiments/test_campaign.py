@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from spibot.config import ConfigError
+from spibot.core.planners import PLANNER_NAMES
 from spibot.experiments.campaign import (
-    PLANNERS,
     TIMING_FIELDS,
     aggregate,
     builtin_suites,
@@ -43,7 +43,7 @@ SPEED = {"affordance": 0.15, "fsm": 0.12, "bt": 0.12}
 
 def fake_mission(scenario, seed, planner, config, spec) -> dict:
     """Deterministic report from the episode: success and time depend on seed and planner."""
-    rng = np.random.default_rng([seed, PLANNERS.index(planner)])
+    rng = np.random.default_rng([seed, PLANNER_NAMES.index(planner)])
     first = spec.landings[0]
     distance = math.hypot(first.x - spec.target.x, first.y - spec.target.y)
     retries = int(rng.random() < 0.2)
@@ -153,16 +153,16 @@ def test_entry_sequence_is_fixed_and_proportional():
 
 def test_planners_share_seeds_and_worlds():
     suite = load_suite("paper")
-    jobs = make_jobs(suite, PLANNERS, 6, seed_base=100)
-    by = {p: [(j.seed, j.entry_index) for j in jobs if j.planner == p] for p in PLANNERS}
+    jobs = make_jobs(suite, PLANNER_NAMES, 6, seed_base=100)
+    by = {p: [(j.seed, j.entry_index) for j in jobs if j.planner == p] for p in PLANNER_NAMES}
     assert by["affordance"] == by["fsm"] == by["bt"]
     assert [s for s, _ in by["fsm"]] == list(range(100, 106))
 
 
 def test_summary_contract_and_worker_independence(tmp_path):
     suite = load_suite("paper")
-    one = run_campaign(suite, PLANNERS, 8, seed_base=10, workers=1, mission_fn=FAKE)
-    two = run_campaign(suite, PLANNERS, 8, seed_base=10, workers=2, mission_fn=FAKE)
+    one = run_campaign(suite, PLANNER_NAMES, 8, seed_base=10, workers=1, mission_fn=FAKE)
+    two = run_campaign(suite, PLANNER_NAMES, 8, seed_base=10, workers=2, mission_fn=FAKE)
     assert _strip(one.rows) == _strip(two.rows)
     a = {k: v for k, v in one.summary.items() if k != "timing"}
     b = {k: v for k, v in two.summary.items() if k != "timing"}
@@ -171,7 +171,7 @@ def test_summary_contract_and_worker_independence(tmp_path):
     assert os.getpid() not in {r["worker"] for r in two.rows}
     assert {r["worker"] for r in one.rows} == {os.getpid()}
     planners = one.summary["planners"]
-    assert list(planners) == list(PLANNERS)
+    assert list(planners) == list(PLANNER_NAMES)
     for name, p in planners.items():
         assert set(p) >= REQUIRED_PLANNER_KEYS
         assert p["n"] == 8

@@ -5,9 +5,9 @@ from __future__ import annotations
 import imageio.v2 as imageio
 import numpy as np
 
-from spibot.core.scenarios import sample_episode
 from spibot.experiments.video import MissionVideo
 from spibot.sim.world import SimWorld
+from spibot.world.scenarios import sample_episode
 
 
 def test_video_frames_show_both_views_and_save_as_mp4(tmp_path):

@@ -7,7 +7,8 @@ import math
 import pytest
 from hw_fakes import FakeClock, FakeI2CBus, FakeMpu6050Chip
 
-from spibot.hardware.mpu6050 import STANDARD_GRAVITY, Mpu6050, Mpu6050Config, word
+from spibot.core.constants import STANDARD_GRAVITY_MPS2
+from spibot.hardware.mpu6050 import Mpu6050, Mpu6050Config, word
 
 
 def make(**cfg):
@@ -34,7 +35,7 @@ def test_burst_conversion_to_si():
     chip.set_raw(accel=(-4096, 2048, 4096), temp=-521, gyro=(655, -131, 0))
     r = imu.read()
     assert r.accel_mps2 == pytest.approx(
-        (-STANDARD_GRAVITY, STANDARD_GRAVITY / 2, STANDARD_GRAVITY)
+        (-STANDARD_GRAVITY_MPS2, STANDARD_GRAVITY_MPS2 / 2, STANDARD_GRAVITY_MPS2)
     )
     assert r.gyro_radps == pytest.approx((math.radians(10.0), math.radians(-2.0), 0.0))
     assert imu.temperature_c == pytest.approx(-521 / 340 + 36.53)
@@ -44,7 +45,7 @@ def test_other_ranges():
     imu, chip, _, _ = make(accel_range_g=2, gyro_range_dps=2000)
     chip.set_raw(accel=(0, 0, 16384), gyro=(164, 0, 0))
     r = imu.read()
-    assert r.accel_mps2[2] == pytest.approx(STANDARD_GRAVITY)
+    assert r.accel_mps2[2] == pytest.approx(STANDARD_GRAVITY_MPS2)
     assert r.gyro_radps[0] == pytest.approx(math.radians(10.0))
 
 
@@ -58,7 +59,7 @@ def test_axis_map_and_gyro_bias():
     imu, chip, _, _ = make(axis_map=("-y", "+x", "+z"), gyro_bias_radps=(0.01, 0.0, 0.0))
     chip.set_raw(accel=(4096, 0, 0), gyro=(0, 0, 0))
     r = imu.read()
-    assert r.accel_mps2 == pytest.approx((0.0, STANDARD_GRAVITY, 0.0))
+    assert r.accel_mps2 == pytest.approx((0.0, STANDARD_GRAVITY_MPS2, 0.0))
     assert r.gyro_radps[0] == pytest.approx(-0.01)
     with pytest.raises(ValueError):
         Mpu6050Config(axis_map=("+x", "+x", "+z"))
@@ -86,7 +87,7 @@ def test_all_zero_sample_means_the_chip_slept():
     assert imu.stats.asleep == 1
     chip.set_raw()
     clock.advance(0.01)
-    assert imu.read().accel_mps2[2] == pytest.approx(STANDARD_GRAVITY)
+    assert imu.read().accel_mps2[2] == pytest.approx(STANDARD_GRAVITY_MPS2)
 
 
 def test_missing_chip_never_raises():

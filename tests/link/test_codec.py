@@ -7,8 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
-from spibot.link import codec
-from spibot.link.app_messages import (
+from spibot.core.messages import (
     AbortMission,
     GraspConfirmed,
     RetryReason,
@@ -17,6 +16,7 @@ from spibot.link.app_messages import (
     StartMission,
     TargetPose,
 )
+from spibot.link import codec
 
 MESSAGES = [
     StartMission(attempt=3),

@@ -3,8 +3,7 @@
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from spibot.link import codec
-from spibot.link.app_messages import (
+from spibot.core.messages import (
     AbortMission,
     GraspConfirmed,
     RetryReason,
@@ -13,6 +12,7 @@ from spibot.link.app_messages import (
     StartMission,
     TargetPose,
 )
+from spibot.link import codec
 from spibot.link.endpoint import EndpointParams, LinkEndpoint, _HardenedMAVLink
 from spibot.link.serial_port import SerialRadioPort
 from spibot.link.sik_channel import LinkParams, SikChannel

@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
+from spibot.core.messages import StartMission, TargetPose
 from spibot.link import codec
-from spibot.link.app_messages import StartMission, TargetPose
 from spibot.link.endpoint import LinkEndpoint
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])

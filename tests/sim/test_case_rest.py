@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from spibot.core.scenarios import sample_episode
 from spibot.sim.world import SimWorld
+from spibot.world.scenarios import sample_episode
 
 
 def _case_support_n(world: SimWorld) -> float:

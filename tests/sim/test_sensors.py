@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from spibot.core import fsr_model
-from spibot.core.faults import FaultSpec, SensorFaults
 from spibot.sim.sensors import (
     SimForceSensor,
     SimImu,
@@ -15,6 +14,7 @@ from spibot.sim.sensors import (
     UltrasonicParams,
     make_robot_sensors,
 )
+from spibot.world.faults import FaultSpec, SensorFaults
 
 G = 9.80665
 BODY_HALF_H = 0.05

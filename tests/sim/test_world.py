@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spibot.core.scenarios import sample_episode, scenario_names
 from spibot.sim.world import SimWorld
+from spibot.world.scenarios import sample_episode, scenario_names
 
 G = 9.81
 

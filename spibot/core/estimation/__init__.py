@@ -2,7 +2,7 @@
 tilt, target tracking with dead reckoning, and the MissionStateEstimator combining them."""
 
 from spibot.core.estimation.estimator import EstimatorParams, MissionEvent, MissionStateEstimator
-from spibot.core.estimation.target_tracker import TargetTracker, TrackerParams, wrap_pi
+from spibot.core.estimation.target_tracker import TargetTracker, TrackerParams
 from spibot.core.estimation.tether_load import (
     FallbackParams,
     ForceHealth,
@@ -37,5 +37,4 @@ __all__ = [
     "TiltParams",
     "TrackerParams",
     "UltrasonicParams",
-    "wrap_pi",
 ]

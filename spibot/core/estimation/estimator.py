@@ -24,9 +24,9 @@ from spibot.core.estimation.tether_load import (
 )
 from spibot.core.estimation.tilt import TiltEstimator, TiltParams
 from spibot.core.estimation.ultrasonic import OverTargetDetector, UltrasonicParams
+from spibot.core.messages import AbortMission, GraspConfirmed, RetryRequest, StartMission
 from spibot.core.mission_state import MissionState
 from spibot.devices import ForceReading, ImuReading, RangeReading
-from spibot.link.app_messages import AbortMission, GraspConfirmed, RetryRequest, StartMission
 
 
 class MissionEvent(StrEnum):

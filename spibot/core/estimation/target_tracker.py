@@ -20,6 +20,8 @@ from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.core.angles import wrap_angle
+
 
 class PoseLike(Protocol):
     t_capture: float
@@ -102,14 +104,6 @@ class OdomPose:
     x: float
     y: float
     yaw: float
-
-
-def wrap_pi(a: float) -> float:
-    """Angle into (-pi, pi]."""
-    a = math.fmod(a + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
 
 
 class TargetTracker:
@@ -299,7 +293,7 @@ class TargetTracker:
         dx, dy = self.target[0] - pose.x, self.target[1] - pose.y
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         bx, by = c * dx + s * dy, -s * dx + c * dy
-        return math.hypot(bx, by), wrap_pi(math.atan2(by, bx))
+        return math.hypot(bx, by), wrap_angle(math.atan2(by, bx))
 
     def pose_age_s(self, t: float) -> float | None:
         return None if self.t_last_capture is None else max(t - self.t_last_capture, 0.0)

@@ -18,16 +18,9 @@ from enum import StrEnum
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.load_state import LoadState
 from spibot.devices import ForceReading, ImuReading
-
-GRAVITY = 9.81
-
-
-class LoadState(StrEnum):
-    SLACK = "slack"
-    HANGING = "hanging"
-    HANGING_WITH_TARGET = "hanging_with_target"
-    UNKNOWN = "unknown"
 
 
 class ForceHealth(StrEnum):
@@ -333,10 +326,10 @@ class GroundContactFallback:
         w = math.sqrt(sum(x * x for x in i.gyro_radps))
         self._gyro_lp = _lp(self._gyro_lp, w, dt, 0.3)
         amag = math.sqrt(sum(x * x for x in i.accel_mps2))
-        if abs(amag - GRAVITY) > self.p.impact_mps2:
+        if abs(amag - GRAVITY_MPS2) > self.p.impact_mps2:
             self._t_impact = i.t
             self._t_quiet_since = None
-        elif self._gyro_lp < self.p.quiet_gyro_radps and abs(amag - GRAVITY) < 1.0:
+        elif self._gyro_lp < self.p.quiet_gyro_radps and abs(amag - GRAVITY_MPS2) < 1.0:
             if self._t_quiet_since is None:
                 self._t_quiet_since = i.t
         else:

@@ -14,9 +14,8 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.core.constants import GRAVITY_MPS2
 from spibot.devices import ImuReading
-
-GRAVITY = 9.81
 
 Vec3 = tuple[float, float, float]
 
@@ -141,7 +140,7 @@ class TiltEstimator:
             dt = 0.0 if dt <= 0 else self.p.max_dt_s
         err: Vec3 = (0.0, 0.0, 0.0)
         if an > 1e-6:
-            gate = abs(an / GRAVITY - 1.0) / self.p.accel_gate
+            gate = abs(an / GRAVITY_MPS2 - 1.0) / self.p.accel_gate
             weight = max(0.0, 1.0 - gate) if gate < 1.0 else 0.0
             err = _scale(_cross(_div(a, an), self._up), weight)
         ki, kp = self.p.ki, self.p.kp

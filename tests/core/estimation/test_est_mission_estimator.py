@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spibot.core.estimation import LoadState, MissionEvent, MissionStateEstimator
+from spibot.core.messages import RetryReason, RetryRequest, StartMission, TargetPose
 from spibot.devices import ForceReading, ImuReading, RangeReading
-from spibot.link.app_messages import RetryReason, RetryRequest, StartMission, TargetPose
 
 G = 9.81
 STAND = 0.15  # sensor height above ground when standing (m)

@@ -6,8 +6,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spibot.core.estimation.target_tracker import TargetTracker, TrackerParams, wrap_pi
-from spibot.link.app_messages import TargetPose
+from spibot.core.angles import wrap_angle
+from spibot.core.estimation.target_tracker import TargetTracker, TrackerParams
+from spibot.core.messages import TargetPose
 
 
 class World:
@@ -189,7 +190,7 @@ def test_heading_in_range_and_distance_nonnegative(x, y, v, w, t_walk):
 
 
 @given(st.floats(-1e4, 1e4))
-def test_wrap_pi_range(a):
-    r = wrap_pi(a)
+def test_wrap_angle_range(a):
+    r = wrap_angle(a)
     assert -math.pi < r <= math.pi
     assert abs(math.sin(r) - math.sin(a)) < 1e-6 and abs(math.cos(r) - math.cos(a)) < 1e-6

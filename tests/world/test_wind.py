@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from spibot.core.wind import DroneHoverParams, DroneStationKeeping, WindField, WindParams
+from spibot.world.wind import DroneHoverParams, DroneStationKeeping, WindField, WindParams
 
 T = np.arange(0.0, 1200.0, 0.02)
 

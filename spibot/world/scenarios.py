@@ -21,10 +21,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from spibot.config import ConfigError
-from spibot.core.deck_motion import DeckMotion, DeckMotionParams
-from spibot.core.perception import PerceptionParams, SimulatedTargetDetector, perception_preset
-from spibot.core.terrain import BumpParams, Heightfield, TerrainParams, add_bump, make_terrain
-from spibot.core.wind import DroneHoverParams, DroneStationKeeping, WindField, WindParams
+from spibot.world.deck_motion import DeckMotion, DeckMotionParams
+from spibot.world.perception_model import (
+    PerceptionParams,
+    SimulatedTargetDetector,
+    perception_preset,
+)
+from spibot.world.terrain import BumpParams, Heightfield, TerrainParams, add_bump, make_terrain
+from spibot.world.wind import DroneHoverParams, DroneStationKeeping, WindField, WindParams
 
 TWO_PI = 2.0 * np.pi
 

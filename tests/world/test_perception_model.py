@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from spibot.config import ConfigError
-from spibot.core.perception import (
+from spibot.world.perception_model import (
     PerceptionParams,
     PerceptionTruth,
     PlanarPose,

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spibot.core.deck_motion import (
+from spibot.world.deck_motion import (
     DOFS,
     SEA_STATE_PRESETS,
     DeckMotion,

@@ -25,9 +25,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from spibot.config import ConfigError
-from spibot.core.deck_motion import rotation_matrix
-from spibot.core.terrain import footprint_corners
+from spibot.core.angles import wrap_angle
 from spibot.devices import TargetObservation
+from spibot.world.deck_motion import rotation_matrix
+from spibot.world.terrain import footprint_corners
 
 
 @dataclass(frozen=True)
@@ -204,10 +205,6 @@ def covered_fraction(
     return _polygon_area(inter) / _polygon_area(target_poly)
 
 
-def _wrap(a: float) -> float:
-    return float((a + np.pi) % (2 * np.pi) - np.pi)
-
-
 def _small_rotation(v: np.ndarray) -> np.ndarray:
     """Rotation matrix of a small rotation vector (Rodrigues)."""
     th = float(np.linalg.norm(v))
@@ -374,9 +371,9 @@ class SimulatedTargetDetector:
         cy, sy = np.cos(robot_yaw), np.sin(robot_yaw)
         x_rel = cy * rel[0] + sy * rel[1]
         y_rel = -sy * rel[0] + cy * rel[1]
-        yaw_rel = _wrap(target_yaw - robot_yaw)
+        yaw_rel = wrap_angle(target_yaw - robot_yaw)
         if p.target_yaw_symmetric:
-            yaw_rel = _wrap(2.0 * yaw_rel) / 2.0
+            yaw_rel = wrap_angle(2.0 * yaw_rel) / 2.0
         self._status("ok")
         return TargetObservation(
             t_capture=float(truth.t), x_m=float(x_rel), y_m=float(y_rel), yaw_rad=yaw_rel

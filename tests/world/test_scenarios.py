@@ -8,13 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spibot.config import ConfigError
-from spibot.core.scenarios import (
+from spibot.world.scenarios import (
     ScenarioParams,
     sample_episode,
     scenario_names,
     scenario_params,
 )
-from spibot.core.terrain import resting_tilt_rad
+from spibot.world.terrain import resting_tilt_rad
 
 EXPECTED = {
     "flat",

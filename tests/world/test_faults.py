@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from spibot.core.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
+from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
 
 def run(spec, values=None, seed=0, dt=0.01, n=1000, garbage=None):

@@ -22,7 +22,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.linalg import expm
 
-GRAVITY = 9.81
+from spibot.core.constants import CONTROL_PERIOD_S, GRAVITY_MPS2
+
 _CHUNK_S = 60.0  # lazy extension step: draws happen in fixed-size blocks -> order-independent
 
 
@@ -65,7 +66,9 @@ class WindParams(BaseModel):
     time_constant_s: float | None = Field(
         None, gt=0.0, description="Explicit gust time constant; None = length_scale / U."
     )
-    dt_s: float = Field(0.02, gt=0.0, le=0.5, description="Sampling step (control tick, 50 Hz).")
+    dt_s: float = Field(
+        CONTROL_PERIOD_S, gt=0.0, le=0.5, description="Sampling step (control tick, 50 Hz)."
+    )
 
     def sigma(self) -> np.ndarray:
         """Gust std along-wind, cross-wind, vertical (m/s)."""
@@ -285,7 +288,7 @@ class DroneStationKeeping:
         acc = -ki * xs[:, :, 0] - wn**2 * xs[:, :, 1] - 2 * zeta * wn * xs[:, :, 2]
         acc = acc + force / p.mass_kg
         # Thrust = m (a + g z) - F_drag; body z must point along it (yaw held at zero).
-        thrust = p.mass_kg * (acc + np.array([0.0, 0.0, GRAVITY])) - force
+        thrust = p.mass_kg * (acc + np.array([0.0, 0.0, GRAVITY_MPS2])) - force
         pitch = np.arctan2(thrust[:, 0], thrust[:, 2])
         roll = np.arctan2(-thrust[:, 1], np.hypot(thrust[:, 0], thrust[:, 2]))
         return np.column_stack([xs[:, :, 1] + nav, xs[:, :, 2], roll, pitch])

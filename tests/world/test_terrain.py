@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from spibot.core.terrain import (
+from spibot.world.terrain import (
     CONTACT,
     TERRAIN_KINDS,
     BumpParams,
