@@ -46,8 +46,13 @@ def main() -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--compare", type=Path, default=None)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--quick", action="store_true", help="6 missions (one per scenario), for a fast check."
+    )
     args = parser.parse_args()
     jobs = [(s, seed, p) for s in SCENARIOS for seed in SEEDS for p in PLANNER_NAMES]
+    if args.quick:
+        jobs = [(s, SEEDS[0], PLANNER_NAMES[i % 3]) for i, s in enumerate(SCENARIOS)]
     with ProcessPoolExecutor(args.workers) as pool:
         prints = dict(pool.map(_run, jobs))
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -56,7 +61,8 @@ def main() -> int:
     if args.compare is None:
         return 0
     old = json.loads(args.compare.read_text())
-    bad = [k for k in sorted(set(old) | set(prints)) if old.get(k) != prints.get(k)]
+    keys = sorted(set(prints) if args.quick else set(old) | set(prints))
+    bad = [k for k in keys if old.get(k) != prints.get(k)]
     for key in bad:
         print(f"DIFFERENT {key}: {old.get(key)} -> {prints.get(key)}")
     print(f"{len(prints) - len(bad)} of {len(prints)} identical")

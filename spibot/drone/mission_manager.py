@@ -24,6 +24,7 @@ from enum import StrEnum
 from typing import Protocol
 
 from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.dwell import Dwell
 from spibot.core.load_state import LoadState
 from spibot.core.messages import (
     AbortMission,
@@ -37,7 +38,7 @@ from spibot.core.messages import (
 from spibot.devices import DroneFlight, TargetDetector, Winch, WinchReading
 from spibot.drone.params import DroneMissionParams
 from spibot.drone.station_hold import StationHold
-from spibot.drone.tether_load import Dwell, LoadLevels, TetherLoadFilter
+from spibot.drone.tether_load import LoadLevels, TetherLoadFilter
 
 log = logging.getLogger(__name__)
 

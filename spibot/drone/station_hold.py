@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from spibot.drone.tether_load import Dwell
+from spibot.core.dwell import Dwell
 
 
 class StationHold:

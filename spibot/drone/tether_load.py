@@ -67,22 +67,3 @@ class LoadLevels:
         if load_n > self.target_above_n:
             return LoadState.HANGING_WITH_TARGET
         return LoadState.HANGING
-
-
-class Dwell:
-    """True once a condition has held continuously for `duration_s` (time passed in)."""
-
-    def __init__(self, duration_s: float) -> None:
-        self.duration_s = duration_s
-        self._since: float | None = None
-
-    def update(self, t: float, condition: bool) -> bool:
-        if not condition:
-            self._since = None
-            return False
-        if self._since is None:
-            self._since = t
-        return t - self._since >= self.duration_s
-
-    def reset(self) -> None:
-        self._since = None

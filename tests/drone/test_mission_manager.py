@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.dwell import Dwell
 from spibot.core.load_state import LoadState
 from spibot.core.messages import (
     AbortMission,
@@ -33,7 +34,7 @@ from spibot.core.messages import (
 from spibot.devices import TargetObservation, WinchReading
 from spibot.drone.mission_manager import MissionManager, Outcome, Phase
 from spibot.drone.params import DroneMissionParams
-from spibot.drone.tether_load import Dwell, LoadLevels, TetherLoadFilter
+from spibot.drone.tether_load import LoadLevels, TetherLoadFilter
 
 DT = 0.05  # 20 Hz manager rate
 TARGET_XY = (1.0, 0.0)
