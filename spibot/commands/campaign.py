@@ -185,6 +185,67 @@ def write_campaign(summary: dict, rows: list[dict], out: Path) -> list[Path]:
     return [out / "summary.json", out / "missions.jsonl", out / "summary.md", *plots]
 
 
+class _CampaignProgress:
+    """The progress bar, plain progress lines off a terminal, and the partial-rows file.
+
+    Rows are flushed one by one as they arrive, so an interrupted campaign keeps what it ran;
+    off a terminal (nohup, CI, a cluster job) rich draws no bar, so a line every ~5 % is printed.
+    """
+
+    def __init__(self, console: Console, title: str, total: int, out: Path) -> None:
+        self.console = console
+        self.total = total
+        self.ok = 0
+        self.done = 0
+        self.every = max(1, total // 20)
+        self.t0 = time.perf_counter()
+        self.progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("ok {task.fields[ok]}"),
+            TimeElapsedColumn(),
+            console=console,
+        )
+        self.task = self.progress.add_task(title, total=total, ok=0)
+        self.partial = open(out / PARTIAL_ROWS, "w")  # noqa: SIM115 - closed in __exit__
+
+    def __enter__(self) -> _CampaignProgress:
+        self.progress.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.partial.close()
+        self.progress.__exit__(None, None, None)
+
+    def on_result(self, row: dict) -> None:
+        self.ok += int(row["success"])
+        self.done += 1
+        self.progress.update(self.task, advance=1, ok=self.ok)
+        self.partial.write(json.dumps(row) + "\n")
+        self.partial.flush()
+        if not self.console.is_terminal and (
+            self.done % self.every == 0 or self.done == self.total
+        ):
+            self.console.print(
+                f"{self.done}/{self.total} missions done, {self.ok} retrieved, "
+                f"{time.perf_counter() - self.t0:.0f} s"
+            )
+
+
+def _print_summary(console: Console, summary: dict) -> None:
+    console.print(_rich("Per planner", *planner_table(summary)))
+    console.print(_rich("Failures by reason", *failure_table(summary)))
+    console.print(_rich("Per suite entry", *scenario_table(summary)))
+    if summary["paired"]:
+        console.print(
+            _rich("Paired, same seeds (A-B over seeds both solved)", *paired_table(summary))
+        )
+    errors = sum(p["errors"] for p in summary["planners"].values())
+    if errors:
+        console.print(f"[red]{errors} missions raised an error; see 'error' in missions.jsonl[/]")
+
+
 def run_campaign_command(
     suite: str,
     n: int | None,
@@ -218,40 +279,10 @@ def run_campaign_command(
         total = len(make_jobs(suite_model, planners, n_missions, seed_base, base))
     except CampaignError as error:
         raise ConfigError(str(error)) from None
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("ok {task.fields[ok]}"),
-        TimeElapsedColumn(),
-        console=console,
-    ) as progress:
-        task = progress.add_task(
-            f"{suite_model.name} x {'/'.join(planners)} on {backend}[{workers}]",
-            total=total,
-            ok=0,
-        )
-        ok = {"n": 0, "done": 0}
-        t0 = time.perf_counter()
-        # Off a terminal (nohup, CI, a cluster job) rich draws no bar: print a line every ~5 %.
-        every = max(1, total // 20)
-        # Rows as they arrive, flushed one by one: an interrupted campaign keeps what it ran.
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        partial = open(out / PARTIAL_ROWS, "w")  # noqa: SIM115 - closed after the run
-
-        def on_result(row: dict) -> None:
-            ok["n"] += int(row["success"])
-            ok["done"] += 1
-            progress.update(task, advance=1, ok=ok["n"])
-            partial.write(json.dumps(row) + "\n")
-            partial.flush()
-            if not console.is_terminal and (ok["done"] % every == 0 or ok["done"] == total):
-                console.print(
-                    f"{ok['done']}/{total} missions done, {ok['n']} retrieved, "
-                    f"{time.perf_counter() - t0:.0f} s"
-                )
-
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    title = f"{suite_model.name} x {'/'.join(planners)} on {backend}[{workers}]"
+    with _CampaignProgress(console, title, total, out) as progress:
         try:
             result = run_campaign(
                 suite_model,
@@ -263,27 +294,15 @@ def run_campaign_command(
                 address,
                 base,
                 mission_fn or REAL_MISSION,
-                on_result,
+                progress.on_result,
             )
         except CampaignError as error:
             raise ConfigError(str(error)) from None
-        finally:
-            partial.close()
-    summary = result.summary
-    console.print(_rich("Per planner", *planner_table(summary)))
-    console.print(_rich("Failures by reason", *failure_table(summary)))
-    console.print(_rich("Per suite entry", *scenario_table(summary)))
-    if summary["paired"]:
-        console.print(
-            _rich("Paired, same seeds (A-B over seeds both solved)", *paired_table(summary))
-        )
-    errors = sum(p["errors"] for p in summary["planners"].values())
-    if errors:
-        console.print(f"[red]{errors} missions raised an error; see 'error' in missions.jsonl[/]")
-    paths = write_campaign(summary, result.rows, out)
+    _print_summary(console, result.summary)
+    paths = write_campaign(result.summary, result.rows, out)
     (out / PARTIAL_ROWS).unlink(missing_ok=True)  # missions.jsonl has them all, in order
     console.print("wrote " + ", ".join(str(p) for p in paths))
-    return summary
+    return result.summary
 
 
 def run_bench_command(

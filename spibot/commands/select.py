@@ -183,8 +183,32 @@ def _landmarks(selector: Selector) -> dict[str, float | None]:
     return {"forward_approach_from_m_at_zero_heading": fwd_start, **align_deg}
 
 
-def run_sweep(out_dir: Path, config_path: Path | None) -> dict[str, Any]:
-    """Picture and JSON of the winning action over heading error x distance."""
+def _draw_sweep_panel(ax, th, dists, grid, title, params, cmap, norm, miss_edges) -> None:
+    """One panel: the winning action over |heading error| x distance, with the spec's lines."""
+    from spibot.core.precedence import SPEC
+
+    deg = np.degrees(th)
+    ax.pcolormesh(deg, dists, grid, cmap=cmap, norm=norm, shading="nearest")
+    ax.axhline(params.T_d_m, color="k", lw=1.5, ls="--")
+    ax.text(deg[-1], params.T_d_m, f" T_d = {params.T_d_m} m", va="bottom", ha="right")
+    ax.axhline(SPEC.start_far_m, color="k", lw=0.8, ls=":")
+    ax.text(
+        deg[-1], SPEC.start_far_m, f"far from {SPEC.start_far_m} m (spec) ", va="bottom", ha="right"
+    )
+    d_line = np.linspace(0.02, 2.0, 400)
+    for miss, label, ls in miss_edges:
+        th_line = np.degrees(miss / d_line)
+        ok = th_line <= deg[-1]
+        ax.plot(th_line[ok], d_line[ok], color="k", lw=1, ls=ls, label=label)
+    ax.set_xlim(deg[0], deg[-1])
+    ax.set_ylim(0, 2)
+    ax.set_xlabel("|heading error| (deg)")
+    ax.set_ylabel("distance to target d (m)")
+    ax.set_title(title)
+
+
+def _plot_sweep(png: Path, params: SelectionParams, dists, th_full, th_zoom, full, zoom) -> None:
+    """sweep.png: the full and the zoomed winner maps side by side."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -194,6 +218,34 @@ def run_sweep(out_dir: Path, config_path: Path | None) -> dict[str, Any]:
 
     from spibot.core.precedence import SPEC, lateral_miss_at_s_a
 
+    names = [a.value for a in SELECTABLE_ACTIONS]
+    cmap = ListedColormap([ACTION_COLOURS[n] for n in names])
+    norm = BoundaryNorm(np.arange(-0.5, len(names) + 0.5), cmap.N)
+    miss_edges = (
+        (lateral_miss_at_s_a(SPEC.aligned_s_a, params), "s_a = 0.9 (aligned)", ":"),
+        (lateral_miss_at_s_a(SPEC.badly_aligned_s_a, params), "s_a = 0.5 (badly aligned)", "-."),
+    )
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6), constrained_layout=True)
+    for ax, th, grid, title in (
+        (axes[0], th_full, full, "heading error 0-180 deg"),
+        (axes[1], th_zoom, zoom, "zoom: heading error 0-12 deg"),
+    ):
+        _draw_sweep_panel(ax, th, dists, grid, title, params, cmap, norm, miss_edges)
+    present = sorted({int(v) for v in np.unique(np.r_[full.ravel(), zoom.ravel()])})
+    handles = [Patch(color=ACTION_COLOURS[names[i]], label=names[i]) for i in present]
+    handles += axes[1].get_legend_handles_labels()[0]
+    axes[1].legend(handles=handles, loc="upper right", framealpha=0.9, fontsize=9)
+    fig.suptitle(
+        "Action chosen by argmax g_i alpha_i (mission started, landed, not over target, stable)\n"
+        f"C_a={params.C_a}, C_d={params.C_d}/m, T_d={params.T_d_m} m, D={params.D_m} m, "
+        + ", ".join(f"g_{n[:5]}={params.g[n]:.4g}" for n in names)
+    )
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+
+
+def run_sweep(out_dir: Path, config_path: Path | None) -> dict[str, Any]:
+    """Picture and JSON of the winning action over heading error x distance."""
     params = load_model(SelectionParams, config_path)
     selector = Selector(params)
     out_dir = Path(out_dir)
@@ -204,54 +256,8 @@ def run_sweep(out_dir: Path, config_path: Path | None) -> dict[str, Any]:
     full = _winner_grid(selector, th_full, dists)
     zoom = _winner_grid(selector, th_zoom, dists)
     names = [a.value for a in SELECTABLE_ACTIONS]
-    cmap = ListedColormap([ACTION_COLOURS[n] for n in names])
-    norm = BoundaryNorm(np.arange(-0.5, len(names) + 0.5), cmap.N)
-
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6), constrained_layout=True)
-    panels = (
-        (axes[0], th_full, full, "heading error 0-180 deg"),
-        (axes[1], th_zoom, zoom, "zoom: heading error 0-12 deg"),
-    )
-    miss_edges = (
-        (lateral_miss_at_s_a(SPEC.aligned_s_a, params), "s_a = 0.9 (aligned)", ":"),
-        (lateral_miss_at_s_a(SPEC.badly_aligned_s_a, params), "s_a = 0.5 (badly aligned)", "-."),
-    )
-    for ax, th, grid, title in panels:
-        deg = np.degrees(th)
-        ax.pcolormesh(deg, dists, grid, cmap=cmap, norm=norm, shading="nearest")
-        ax.axhline(params.T_d_m, color="k", lw=1.5, ls="--")
-        ax.text(deg[-1], params.T_d_m, f" T_d = {params.T_d_m} m", va="bottom", ha="right")
-        ax.axhline(SPEC.start_far_m, color="k", lw=0.8, ls=":")
-        ax.text(
-            deg[-1],
-            SPEC.start_far_m,
-            f"far from {SPEC.start_far_m} m (spec) ",
-            va="bottom",
-            ha="right",
-        )
-        d_line = np.linspace(0.02, 2.0, 400)
-        for miss, label, ls in miss_edges:
-            th_line = np.degrees(miss / d_line)
-            ok = th_line <= deg[-1]
-            ax.plot(th_line[ok], d_line[ok], color="k", lw=1, ls=ls, label=label)
-        ax.set_xlim(deg[0], deg[-1])
-        ax.set_ylim(0, 2)
-        ax.set_xlabel("|heading error| (deg)")
-        ax.set_ylabel("distance to target d (m)")
-        ax.set_title(title)
-    present = sorted({int(v) for v in np.unique(np.r_[full.ravel(), zoom.ravel()])})
-    handles = [Patch(color=ACTION_COLOURS[names[i]], label=names[i]) for i in present]
-    handles += axes[1].get_legend_handles_labels()[0]
-    axes[1].legend(handles=handles, loc="upper right", framealpha=0.9, fontsize=9)
-    fig.suptitle(
-        "Action chosen by argmax g_i alpha_i (mission started, landed, not over target, stable)\n"
-        f"C_a={params.C_a}, C_d={params.C_d}/m, T_d={params.T_d_m} m, D={params.D_m} m, "
-        + ", ".join(f"g_{n[:5]}={params.g[n]:.4g}" for n in names)
-    )
     png = out_dir / "sweep.png"
-    fig.savefig(png, dpi=120)
-    plt.close(fig)
-
+    _plot_sweep(png, params, dists, th_full, th_zoom, full, zoom)
     marks = _landmarks(selector)
     payload = {
         "params": params.report(),

@@ -477,7 +477,7 @@ def _group_stats(rows: list[dict]) -> dict:
         "successes": k,
         "success_rate": k / n if n else None,
         "success_ci95": [lo, hi],
-        "ground_time_s": {"median": g["median"], "p90": g["p90"], "mean": g["mean"], "n": g["n"]},
+        "ground_time_s": {"median": g.median, "p90": g.p90, "mean": g.mean, "n": g.n},
     } | {"_switches": switches}
 
 
@@ -529,7 +529,7 @@ def _paired(rows_a: list[dict], rows_b: list[dict]) -> dict:
     ground = stats.paired_difference(
         [a["ground_time_s"] for a, _ in both], [b["ground_time_s"] for _, b in both]
     )
-    return {"success": success, "ground_time_diff_s": ground}
+    return {"success": success.to_dict(), "ground_time_diff_s": ground.to_dict()}
 
 
 def aggregate(rows: list[dict]) -> dict:
