@@ -1,6 +1,6 @@
 # spibot: two commands set everything up on a fresh machine.
 #   make demo  - create .venv, install, run one full simulated retrieval mission
-#   make test  - create .venv if needed, install, lint and run the test suite
+#   make test  - create .venv if needed, install, lint, type-check spibot/core, run the tests
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -22,6 +22,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check spibot tests benchmarks
+	$(BIN)/mypy spibot/core
 	$(BIN)/python -m pytest -n 2 tests
 
 lint: $(STAMP)

@@ -23,6 +23,7 @@ def run_mission_command(
     config_path: Path | None = None,
     console: Console | None = None,
 ) -> dict:
+    """`spibot mission`: one mission into `out` (report.json, plots, log.mcap, mission.mp4)."""
     console = console or Console(stderr=True)
     scenario_params(scenario)  # unknown scenario -> ConfigError before any work
     config = load_model(MissionConfig, config_path)

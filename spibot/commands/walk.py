@@ -88,7 +88,7 @@ def run_walk(
     (10 = every physics step; 2 is indistinguishable in the gait and twice as fast).
     """
     gait = TripodGait(gait_params)
-    if terrain not in scene.scenario_names():
+    if terrain not in scene.bench_scene_names():
         return _walk_in_world(terrain, v, omega, seconds, seed, gait)
     # No target case and a long slack tether: this measures walking only (the robot alone).
     model = scene.load_model(terrain, seed, {"with_target": False, "tether_length_m": 100.0})

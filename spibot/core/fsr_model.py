@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -114,15 +115,15 @@ class ForceSensorParams(BaseModel):
 
     @property
     def lsb_v(self) -> float:
-        return self.adc_full_scale_v / 2 ** (self.adc_bits - 1)
+        return cast(float, self.adc_full_scale_v / 2 ** (self.adc_bits - 1))
 
     @property
     def counts_max(self) -> int:
-        return 2 ** (self.adc_bits - 1) - 1
+        return cast(int, 2 ** (self.adc_bits - 1) - 1)
 
     @property
     def counts_min(self) -> int:
-        return -(2 ** (self.adc_bits - 1))
+        return cast(int, -(2 ** (self.adc_bits - 1)))
 
 
 @dataclass(frozen=True)
@@ -157,7 +158,7 @@ def fsr_resistance_ohm(fsr_force_n: float, params: ForceSensorParams, gain: floa
         return params.r_open_ohm
     r_law = gain * params.law_k_ohm * fsr_force_n**params.law_exponent
     # Leakage through the open film stays in parallel with the conducting path.
-    return 1.0 / (1.0 / r_law + 1.0 / params.r_open_ohm)
+    return cast(float, 1.0 / (1.0 / r_law + 1.0 / params.r_open_ohm))
 
 
 def divider_voltage_v(r_fsr_ohm: float, supply_v: float, r_m_ohm: float) -> float:
@@ -206,7 +207,7 @@ def tether_force_from_counts(
         return 0.0
     r_law = 1.0 / (1.0 / r_fsr - 1.0 / params.r_open_ohm)
     f_fsr = (r_law / (part.gain * params.law_k_ohm)) ** (1.0 / params.law_exponent)
-    return f_fsr / params.load_share
+    return cast(float, f_fsr / params.load_share)
 
 
 def repeatability_step(

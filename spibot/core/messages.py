@@ -25,6 +25,7 @@ class StartMission:
     """The robot has landed (drone saw the tether go slack): begin the ground phase."""
 
     attempt: int
+    mission_id: int = 0  # the drone's id of this mission run (0 = unscoped); see link_security
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,8 @@ class AbortMission:
     """Stop moving, fold legs (the drone is about to reel in or give up)."""
 
     reason: str
+    mission_id: int = 0  # mission and attempt this abort belongs to (0 = unscoped)
+    attempt: int = 0
 
 
 # --- robot -> drone -------------------------------------------------------------------------
@@ -52,11 +55,16 @@ class RetryRequest:
     """The robot asks to be lifted, repositioned and lowered again."""
 
     reason: RetryReason
+    mission_id: int = 0  # mission and attempt this request belongs to (0 = unscoped)
+    attempt: int = 0
 
 
 @dataclass(frozen=True)
 class GraspConfirmed:
     """The legs are closed on the target: reel in."""
+
+    mission_id: int = 0  # mission and attempt this grasp belongs to (0 = unscoped)
+    attempt: int = 0
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 from scipy.optimize import linprog
@@ -102,7 +103,7 @@ class StateGrid:
         s = np.stack(
             [np.ones(len(self)), self.landed, self.s_a, self.s_d, self.over, self.unstable], 1
         )
-        return s @ _W.T
+        return cast(np.ndarray, s @ _W.T)
 
 
 def make_grid(
@@ -113,8 +114,8 @@ def make_grid(
     region, theta * d <= ~1.5 cm)."""
     k_a = shape.C_a / shape.D_m
     d_edges = [shape.T_d_m, spec.start_far_m]
-    for s_d in (spec.near_s_d, spec.far_s_d):
-        off = math.atanh(1.0 - s_d) / shape.C_d
+    for s_d_edge in (spec.near_s_d, spec.far_s_d):
+        off = math.atanh(1.0 - s_d_edge) / shape.C_d
         d_edges += [shape.T_d_m - off, shape.T_d_m + off]
     d1 = np.linspace(0.0, spec.max_distance_m, n_d)
     d1 = np.unique(np.r_[d1, [x for x in d_edges if 0.0 <= x <= spec.max_distance_m]])
@@ -133,10 +134,18 @@ def make_grid(
     th, dd = np.concatenate(th_parts), np.concatenate(d_parts)
     n = len(th)
     parts = []
-    for landed in (0.0, 1.0):
-        for over in (0.0, 1.0):
-            for unstable in (0.0, 1.0):
-                parts.append((th, dd, np.full(n, landed), np.full(n, over), np.full(n, unstable)))
+    for landed_level in (0.0, 1.0):
+        for over_level in (0.0, 1.0):
+            for unstable_level in (0.0, 1.0):
+                parts.append(
+                    (
+                        th,
+                        dd,
+                        np.full(n, landed_level),
+                        np.full(n, over_level),
+                        np.full(n, unstable_level),
+                    )
+                )
     theta, d, landed, over, unstable = (np.concatenate(c) for c in zip(*parts, strict=True))
     s_a = 1.0 - np.tanh(k_a * theta * d)
     s_d = 1.0 - np.tanh(shape.C_d * np.abs(d - shape.T_d_m))
@@ -239,13 +248,13 @@ class CheckResult:
 def grid_priorities(grid: StateGrid, params: SelectionParams) -> np.ndarray:
     """(N, 6) priorities g_i alpha_i, vectorised (the scalar rule is Selector.select)."""
     g = np.array([params.g[a.value] for a in SELECTABLE_ACTIONS])
-    return grid.affordances() * g
+    return cast(np.ndarray, grid.affordances() * g)
 
 
 def chosen_actions(pri: np.ndarray) -> np.ndarray:
     """Vectorised argmax with the tie-break order (first maximum in TIE_BREAK_ORDER)."""
     order = np.array([_IDX[a] for a in TIE_BREAK_ORDER])
-    return order[np.argmax(pri[:, order], axis=1)]
+    return cast(np.ndarray, order[np.argmax(pri[:, order], axis=1)])
 
 
 def check_precedence(

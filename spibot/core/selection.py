@@ -204,7 +204,13 @@ class Selector:
         ml = m + lnd
         aff = (m, ml, ml + s_a, ml + s_a + s_d, ml + o, m + u)
         g = self._g
-        pri = (g[0] * aff[0], g[1] * aff[1], g[2] * aff[2], g[3] * aff[3], g[4] * aff[4])
+        pri: tuple[float, ...] = (
+            g[0] * aff[0],
+            g[1] * aff[1],
+            g[2] * aff[2],
+            g[3] * aff[3],
+            g[4] * aff[4],
+        )
         pri = (*pri, g[5] * aff[5])
         record: dict[str, Any] = {
             "state_vars": {"m": m, "l": lnd, "a": s_a, "d": s_d, "o": o, "u": u},

@@ -5,25 +5,27 @@ no threads, sleeps or wall clock. It only talks to the device protocols of `spib
 (Winch, DroneFlight, TargetDetector) and to the robot through mission-level messages over a
 `RobotLink`, so the same code runs against the simulation and on a companion computer.
 
-States (see docs/parameters.md for the diagram and the reasons):
+Phases (`MissionManager._phase_handlers` maps each to its method; docs/parameters.md has the
+diagram and the reasons):
 GOTO_DROP -> CALIB_LOWER -> CALIBRATE -> LOWER -> PAY_SLACK -> GROUND
 (settled over a point = StationHold; in GROUND the drone hovers half-way to the target)
 GROUND --GraspConfirmed--> LIFT --verified--> STOW -> SUCCEEDED
 GROUND --RetryRequest / link loss / ground timeout--> RETRACT [-> LINK_WAIT] -> REPOSITION -> LOWER
 LIFT --load says robot alone--> RETRACT ...;  STOW --target dropped--> RETRACT ...
 any --attempts or time used up / fault--> ABORT_STOW -> FAILED
+
+Helpers: `LoadMonitor` (what the wire carries, calibration and verification weighings),
+`LiftOff` (flying over the case, slow take-up, climbing), `StationHold` (settled over a point),
+`PhaseTimers` (the dwells of the phase under way), `MissionSummary` (what `summary()` returns).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import statistics
 from collections.abc import Callable
-from enum import StrEnum
 from typing import Protocol
 
-from spibot.core.constants import GRAVITY_MPS2
 from spibot.core.dwell import Dwell
 from spibot.core.load_state import LoadState
 from spibot.core.messages import (
@@ -36,9 +38,15 @@ from spibot.core.messages import (
     TargetPose,
 )
 from spibot.devices import DroneFlight, TargetDetector, Winch, WinchReading
+from spibot.drone.lift_off import LiftOff
+from spibot.drone.load_monitor import LoadMonitor
+from spibot.drone.mission_summary import MissionSummary
 from spibot.drone.params import DroneMissionParams
+from spibot.drone.phase_timers import PhaseTimers
+from spibot.drone.phases import TERMINAL, Outcome, Phase
 from spibot.drone.station_hold import StationHold
-from spibot.drone.tether_load import LoadLevels, TetherLoadFilter
+
+__all__ = ["MissionManager", "MissionSummary", "Outcome", "Phase", "RobotLink", "TERMINAL"]
 
 log = logging.getLogger(__name__)
 
@@ -52,38 +60,6 @@ class RobotLink(Protocol):
     def send(self, msg: AppMessage, t: float) -> None: ...
 
     def poll(self, t: float) -> list[AppMessage]: ...
-
-
-class Phase(StrEnum):
-    GOTO_DROP = "goto_drop"
-    CALIB_LOWER = "calib_lower"
-    CALIBRATE = "calibrate"
-    LOWER = "lower"
-    PAY_SLACK = "pay_slack"
-    GROUND = "ground"
-    LIFT = "lift"
-    STOW = "stow"
-    RETRACT = "retract"
-    LINK_WAIT = "link_wait"
-    REPOSITION = "reposition"
-    ABORT_STOW = "abort_stow"
-    SUCCEEDED = "succeeded"
-    FAILED = "failed"
-
-
-TERMINAL = (Phase.SUCCEEDED, Phase.FAILED)
-
-
-class Outcome(StrEnum):
-    SUCCESS = "success"
-    GAVE_UP_ATTEMPTS = "gave_up_attempts"
-    GAVE_UP_TIME = "gave_up_time"
-    LINK_LOST = "link_lost"
-    CALIBRATION_FAILED = "calibration_failed"
-    NO_TOUCHDOWN = "no_touchdown"
-    TETHER_FAULT = "tether_fault"
-    FLIGHT_TIMEOUT = "flight_timeout"
-    WINCH_FAULT = "winch_fault"
 
 
 class MissionManager:
@@ -100,18 +76,13 @@ class MissionManager:
         target_world_xy: TargetWorldEstimate | None = None,
         target_xy_hint: tuple[float, float] | None = None,
     ) -> None:
-        self.p = params or DroneMissionParams()
+        p = self.p = params or DroneMissionParams()
         self.winch = winch
         self.flight = flight
         self.detector = detector
         self.link = link
         self._target_world_xy = target_world_xy
         self._target_xy: tuple[float, float] | None = target_xy_hint
-        self._lift_xy: tuple[float, float] | None = None
-        self._climb_xy: tuple[float, float] | None = None
-        self._taut_paid_m: float | None = None  # paid-out length when the lift wire came taut
-        self._heavy_since_t: float | None = None  # load has read robot + case since
-        self._lift_over_t = 0.0
         self._drop_xy = (float(drop_xy[0]), float(drop_xy[1]))
 
         self.phase: Phase | None = None
@@ -121,35 +92,26 @@ class MissionManager:
         self.retries = 0
         self.retry_reasons: list[str] = []
 
-        self._filter = TetherLoadFilter(self.p.load_filter_tau_s, self.p.load_median_window)
-        self._levels: LoadLevels | None = None
+        self.load = LoadMonitor(p)
+        self._lift = LiftOff(flight, p, self.load)
+        self._station = StationHold(
+            p.arrive_tolerance_m, p.arrive_tolerance_max_m, p.arrive_rms_factor, p.pendulum_settle_s
+        )
         self._reading: WinchReading | None = None
         self._last_winch_t: float | None = None
-        self._stow_m: float | None = None
-        self._touchdown_m: float | None = None
-        self._slack_start_m: float | None = None
-        self._samples: list[float] = []
-        self._lift_clear_t = 0.0
-        self._goal_reached_t: float | None = None
-        self._regaining_slack = False
-        self._slack_goal_m: float | None = None
-        self._overload = Dwell(self.p.overload_dwell_s)
-        self._verified_load_n: float | None = None
+        self._stow_m: float | None = None  # paid-out length at the stowed stop (first reading)
+        self._touchdown_m: float | None = None  # paid-out length at ground contact
+        self._slack_start_m: float | None = None  # estimated contact length of the slack spell
+        self._regaining_slack = False  # GROUND: paying out until the wire is slack again
+        self._slack_goal_m: float | None = None  # GROUND: line length that restores the slack
+        self._over_design_load = Dwell(p.overload_dwell_s)
+        self._timers = PhaseTimers(p)  # restarted on every phase change
 
         self._t0: float | None = None
-        self._entered_t = 0.0
-        self._last_rx_t = -math.inf
-        self._link_lost_t: float | None = None
+        self._last_rx_t = -math.inf  # last message from the robot
+        self._link_lost_t: float | None = None  # when GROUND gave up on a silent link
         self._inbox: list[AppMessage] = []
         self._outbox: list[tuple[float, AppMessage]] = []
-        self._dwell_a = Dwell(0.0)
-        self._dwell_b = Dwell(0.0)
-        self._station = StationHold(
-            self.p.arrive_tolerance_m,
-            self.p.arrive_tolerance_max_m,
-            self.p.arrive_rms_factor,
-            self.p.pendulum_settle_s,
-        )
 
         self.max_speed_cmd_mps = 0.0
         self.poses_sent = 0
@@ -163,6 +125,7 @@ class MissionManager:
             "verified": [],
         }
         self.drop_points: list[tuple[float, float]] = [self._drop_xy]
+        self._handlers = self._phase_handlers()
 
     # --- public ---------------------------------------------------------------------------
 
@@ -172,13 +135,11 @@ class MissionManager:
 
     @property
     def filtered_load_n(self) -> float | None:
-        return self._filter.value
+        return self.load.filtered_n
 
     @property
     def load_state(self) -> LoadState | None:
-        if self._levels is None or self._filter.value is None:
-            return None
-        return self._levels.classify(self._filter.value)
+        return self.load.state
 
     def step(self, t: float) -> Phase:
         """Advance the mission to time t (s): read devices, handle messages, act."""
@@ -193,53 +154,30 @@ class MissionManager:
             return self.phase  # type: ignore[return-value]
         self._read_devices(t)
         self._flush_outbox(t)
-        last_t = self._t0 if self._last_winch_t is None else self._last_winch_t
-        if self._reading is None or t - last_t > self.p.winch_timeout_s:
-            if t - self._t0 > self.p.winch_timeout_s:
-                self._command(0.0)
-                self._schedule(AbortMission(reason="winch_fault"), t)
-                self._flush_outbox(t)
-                self._finish(t, Outcome.WINCH_FAULT, "no winch reading")
+        if self._winch_silent(t) or self._stopped_for_overload(t):
             return self.phase  # type: ignore[return-value]
-        load = self._filter.value
-        # Near the stowed stop the reading includes the stop's reaction: not an overload.
-        off_stop = self._stow_m is not None and self._paid > self._stow_m + self.p.stow_zone_m
-        overload = off_stop and load is not None and load > self.p.design_load_n
-        if self._overload.update(t, overload):
-            # A snagged robot or wire: pulling harder could break something. Stop, leave it
-            # to the operator.
-            self._schedule(AbortMission(reason="tether_overload"), t)
-            self._flush_outbox(t)
-            self._finish(t, Outcome.TETHER_FAULT, f"tether overload {load:.1f} N")
-            return self.phase  # type: ignore[return-value]
-        handler = getattr(self, f"_on_{self.phase.value}")
-        handler(t)
+        self._handlers[self.phase](t)  # type: ignore[index]
         self._inbox.clear()
         return self.phase  # type: ignore[return-value]
 
-    def summary(self) -> dict:
-        """What the manager believes, as plain JSON-serialisable data (for the report)."""
-        times = {key: list(values) for key, values in self.times.items()}
-        first = times["descent_start"][0] if times["descent_start"] else None
-        hanging = self._levels.hanging_n if self._levels else None
-        return {
-            "state": self.phase.value if self.phase else None,
-            "outcome": self.outcome.value if self.outcome else None,
-            "claimed_success": self.claimed_success,
-            "attempts": self.attempt,
-            "retries": self.retries,
-            "retry_reasons": list(self.retry_reasons),
-            "hanging_load_n": hanging,
-            "robot_mass_est_kg": hanging / GRAVITY_MPS2 if hanging is not None else None,
-            "verified_load_n": self._verified_load_n,
-            "first_descent_start_t": first,
-            "times": times,
-            "drop_points": [list(p) for p in self.drop_points],
-            "target_poses_sent": self.poses_sent,
-            "max_line_speed_cmd_mps": self.max_speed_cmd_mps,
-            "line_speed_limit_mps": self.p.line_speed_limit_mps,
-            "transitions": list(self.transitions),
-        }
+    def summary(self) -> MissionSummary:
+        """What the manager believes (`.to_dict()` for plain JSON data in the report)."""
+        return MissionSummary(
+            state=self.phase,
+            outcome=self.outcome,
+            claimed_success=self.claimed_success,
+            attempts=self.attempt,
+            retries=self.retries,
+            retry_reasons=tuple(self.retry_reasons),
+            hanging_load_n=self.load.hanging_n,
+            verified_load_n=self.load.verified_load_n,
+            times={key: tuple(values) for key, values in self.times.items()},
+            drop_points=tuple(self.drop_points),
+            target_poses_sent=self.poses_sent,
+            max_line_speed_cmd_mps=self.max_speed_cmd_mps,
+            line_speed_limit_mps=self.p.line_speed_limit_mps,
+            transitions=tuple(dict(change) for change in self.transitions),
+        )
 
     # --- plumbing -------------------------------------------------------------------------
 
@@ -248,9 +186,7 @@ class MissionManager:
         self.transitions.append({"t": t, "from": old, "to": phase.value, "reason": reason})
         log.info("t=%.2f %s -> %s (%s)", t, old, phase.value, reason)
         self.phase = phase
-        self._entered_t = t
-        self._dwell_a.reset()
-        self._dwell_b.reset()
+        self._timers.restart(t)
         self._station.reset()
 
     def _finish(self, t: float, outcome: Outcome, reason: str) -> None:
@@ -263,12 +199,37 @@ class MissionManager:
         self.outcome = outcome
         self._enter(t, Phase.ABORT_STOW, reason)
 
+    def _winch_silent(self, t: float) -> bool:
+        """No fresh winch reading: do nothing this tick; a fault once it lasts too long."""
+        assert self._t0 is not None
+        last_t = self._t0 if self._last_winch_t is None else self._last_winch_t
+        if self._reading is not None and t - last_t <= self.p.winch_timeout_s:
+            return False
+        if t - self._t0 > self.p.winch_timeout_s:
+            self._command(0.0)
+            self._schedule(AbortMission(reason="winch_fault"), t)
+            self._flush_outbox(t)
+            self._finish(t, Outcome.WINCH_FAULT, "no winch reading")
+        return True
+
+    def _stopped_for_overload(self, t: float) -> bool:
+        # Near the stowed stop the reading includes the stop's reaction: not an overload.
+        off_stop = self._stow_m is not None and self._paid > self._stow_m + self.p.stow_zone_m
+        if not self._over_design_load.update(t, off_stop and self.load.exceeds_design_load()):
+            return False
+        # A snagged robot or wire: pulling harder could break something. Stop, leave it to
+        # the operator.
+        self._schedule(AbortMission(reason="tether_overload"), t)
+        self._flush_outbox(t)
+        self._finish(t, Outcome.TETHER_FAULT, f"tether overload {self.load.filtered_n:.1f} N")
+        return True
+
     def _read_devices(self, t: float) -> None:
         reading = self.winch.read()
         if reading is not None:
             self._reading = reading
             self._last_winch_t = t
-            self._filter.update(reading.t, reading.load_n)
+            self.load.add_reading(reading.t, reading.load_n)
             if self._stow_m is None:
                 self._stow_m = reading.paid_out_m
         for msg in self.link.poll(t):
@@ -340,38 +301,49 @@ class MissionManager:
 
     # --- phases ---------------------------------------------------------------------------
 
+    def _phase_handlers(self) -> dict[Phase, Callable[[float], None]]:
+        """Every phase that is not terminal, and the method that runs one tick of it."""
+        return {
+            Phase.GOTO_DROP: self._on_goto_drop,
+            Phase.CALIB_LOWER: self._on_calib_lower,
+            Phase.CALIBRATE: self._on_calibrate,
+            Phase.LOWER: self._on_lower,
+            Phase.PAY_SLACK: self._on_pay_slack,
+            Phase.GROUND: self._on_ground,
+            Phase.LIFT: self._on_lift,
+            Phase.STOW: self._on_stow,
+            Phase.RETRACT: self._on_retract,
+            Phase.LINK_WAIT: self._on_link_wait,
+            Phase.REPOSITION: self._on_reposition,
+            Phase.ABORT_STOW: self._on_abort_stow,
+        }
+
     def _on_goto_drop(self, t: float) -> None:
         self._command(0.0)
         if self._hover_settled(t):
             self._enter(t, Phase.CALIB_LOWER, "over the drop point")
-        elif t - self._entered_t > self.p.flight_timeout_s:
+        elif self._timers.time_in_phase(t) > self.p.flight_timeout_s:
             self._give_up(t, Outcome.FLIGHT_TIMEOUT, "drop point not reached")
 
     def _on_calib_lower(self, t: float) -> None:
         assert self._stow_m is not None
         if self._go_to_length(self._stow_m + self.p.calib_payout_m, self.p.descent_speed_mps):
-            self._samples = []
+            self.load.restart_weighing()
             self._enter(t, Phase.CALIBRATE, "robot hangs free")
 
     def _on_calibrate(self, t: float) -> None:
         # Weigh the robot while reeling in at lift speed: the same motion as the verification,
         # so friction and speed bias in the current-derived load cancel out.
         self._command(-self.p.lift_speed_mps)
-        since = t - self._entered_t
-        if since >= self.p.calib_settle_s and self._filter.value is not None:
-            self._samples.append(self._filter.value)
-        if since < self.p.calib_settle_s + self.p.calib_window_s:
+        weight = self.load.weigh_hanging(self._timers.time_in_phase(t))
+        if weight is None:
             return
         self._command(0.0)
-        hanging = statistics.median(self._samples) if self._samples else 0.0
-        mass = hanging / GRAVITY_MPS2
-        if not self.p.robot_mass_min_kg <= mass <= self.p.robot_mass_max_kg:
+        hanging = weight.load_n
+        if not weight.plausible:
             self._give_up(t, Outcome.CALIBRATION_FAILED, f"hanging load {hanging:.1f} N")
             return
-        self._levels = LoadLevels.from_hanging(
-            hanging, self.p.slack_fraction, self.p.target_weight_n, self.p.target_margin_fraction
-        )
-        self._begin_attempt(t, f"hanging load {hanging:.1f} N ({mass:.2f} kg)")
+        self._begin_attempt(t, f"hanging load {hanging:.1f} N ({weight.mass_kg:.2f} kg)")
 
     def _begin_attempt(self, t: float, reason: str) -> None:
         self.attempt += 1
@@ -379,23 +351,21 @@ class MissionManager:
         self._slack_start_m = None
         self._enter(t, Phase.LOWER, f"attempt {self.attempt}: {reason}")
 
-    def _slack_lag_s(self) -> float:
-        """The filtered load crosses the slack level tau * ln(1 / fraction) after the real
-        drop to ~0: ground contact began that much earlier."""
-        return self.p.load_filter_tau_s * math.log(1.0 / self.p.slack_fraction)
+    def _contact_length_m(self) -> float:
+        """Line paid out when the ground took the robot's weight: the slack is seen late."""
+        return self._paid - self.p.descent_speed_mps * self.load.slack_detection_lag_s
 
     def _on_lower(self, t: float) -> None:
         if self._paid >= self.p.tether_length_m - self.p.length_tolerance_m:
             self._give_up(t, Outcome.NO_TOUCHDOWN, "tether run out without touchdown")
             return
         self._command(self.p.descent_speed_mps)
-        slack = self.load_state is LoadState.SLACK
+        slack = self.load.state is LoadState.SLACK
         if not slack:
             self._slack_start_m = None
         elif self._slack_start_m is None:
-            self._slack_start_m = self._paid - self.p.descent_speed_mps * self._slack_lag_s()
-        self._dwell_a.duration_s = self.p.touchdown_dwell_s
-        if self._dwell_a.update(t, slack):
+            self._slack_start_m = self._contact_length_m()
+        if self._timers.slack_for_touchdown.update(t, slack):
             self._touchdown_m = self._slack_start_m
             self.times["touchdown"].append(t)
             self._enter(t, Phase.PAY_SLACK, f"touchdown at {self._touchdown_m:.2f} m of line")
@@ -426,12 +396,8 @@ class MissionManager:
         for msg in self._inbox:
             if isinstance(msg, GraspConfirmed):
                 self.times["grasp_confirmed"].append(t)
-                self._samples = []
-                # The robot walked ~1 m from the drop point to the target: fly over it first,
-                # or the wire lifts it at an angle and it swings off with the case.
-                self._lift_xy = self._target_xy or self._drop_xy
-                self._lift_over_t = t
-                self.flight.goto(*self._lift_xy, self.p.hover_altitude_m)
+                self.load.restart_weighing()
+                self._lift.fly_over(t, self._target_xy or self._drop_xy)
                 self._enter(t, Phase.LIFT, "GraspConfirmed")
                 self._on_lift(t)
                 return
@@ -446,20 +412,22 @@ class MissionManager:
             self._schedule(AbortMission(reason="mission_time"), t)
             self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up on the ground")
             return
-        if t - self._entered_t > self.p.ground_timeout_s:
+        if self._timers.time_in_phase(t) > self.p.ground_timeout_s:
             self._retract(t, "ground_timeout")
             return
-        # Keep the wire slack: a taut wire (deck falling away, robot walking off) drags the
-        # robot. Pay out until slack again, then restore the full slack margin.
-        slack = self.load_state is LoadState.SLACK
-        self._dwell_a.duration_s = self.p.touchdown_dwell_s
-        taut = self._dwell_a.update(t, not slack)
+        self._keep_wire_slack(t)
+
+    def _keep_wire_slack(self, t: float) -> None:
+        """A taut wire (deck falling away, robot walking off) drags the robot. Pay out until
+        slack again, then restore the full slack margin."""
+        slack = self.load.state is LoadState.SLACK
+        taut = self._timers.taut_on_ground.update(t, not slack)
         if self._regaining_slack:
             self._command(self.p.descent_speed_mps)
             if slack:
                 self._regaining_slack = False
-                contact_m = self._paid - self.p.descent_speed_mps * self._slack_lag_s()
-                self._slack_goal_m = min(contact_m + self.p.slack_payout_m, self.p.tether_length_m)
+                goal = self._contact_length_m() + self.p.slack_payout_m
+                self._slack_goal_m = min(goal, self.p.tether_length_m)
         elif taut:
             self._regaining_slack = True
             self._command(self.p.descent_speed_mps)
@@ -471,104 +439,36 @@ class MissionManager:
     def _retract(self, t: float, reason: str) -> None:
         self.retries += 1
         self.retry_reasons.append(reason)
-        self._goal_reached_t = None
         self._schedule(AbortMission(reason=reason), t)
         self._flush_outbox(t)
         self._enter(t, Phase.RETRACT, reason)
 
-    def _over_lift_point(self, t: float) -> bool:
-        if self._lift_xy is None:
-            return True
-        x, y, _ = self.flight.position()
-        near = (
-            math.hypot(x - self._lift_xy[0], y - self._lift_xy[1]) <= self.p.lift_over_tolerance_m
-        )
-        if near or t - self._lift_over_t > self.p.lift_over_timeout_s:
-            self._climb_xy = self._lift_xy
-            self._lift_xy = None
-            self._taut_paid_m = None
-            self._heavy_since_t = None
-            return True
-        return False
-
-    def _lift_speed(self) -> float:
-        """Reel in fast while the wire is surely slack, slowly where it will come taut.
-
-        A stiff steel wire snatched taut at the lift speed jerks robot and case apart
-        (seen in simulation: ~80 N spikes on lift-off, the case tipped out of the legs).
-        """
-        assert self._touchdown_m is not None and self._levels is not None
-        load = self._filter.value or 0.0
-        near_taut = self._paid < self._touchdown_m + self.p.takeup_zone_m
-        if near_taut and load < self.p.climb_taut_fraction * self._levels.hanging_n:
-            return self.p.takeup_speed_mps
-        return self.p.lift_speed_mps
-
-    def _climb_once_taut(self, t: float) -> None:
-        """Climb while reeling in, once the winch has taken up the slack.
-
-        The winch alone (~0.1 m/s) is slower than a heaving deck (SS3: ~0.4 m/s peak), which
-        lets the wire go slack and snatch the load; climbing before the wire is taut would
-        snatch it at the climb rate instead.
-        """
-        if self._climb_xy is None or self._levels is None or self._filter.value is None:
-            return
-        # Climb only once the case is off the ground too (robot + case weight on the wire,
-        # steadily, and some line reeled since the wire came taut): climbing on a wire that
-        # has just come taut, or on a load spike from a heaving deck, snatched the case out.
-        load = self._filter.value
-        if (
-            self._taut_paid_m is None
-            and load >= self.p.climb_taut_fraction * self._levels.hanging_n
-        ):
-            self._taut_paid_m = self._paid
-        heavy = load >= self._levels.target_above_n
-        if not heavy:
-            self._heavy_since_t = None
-        elif self._heavy_since_t is None:
-            self._heavy_since_t = t
-        reeled = self._taut_paid_m is not None and (
-            self._taut_paid_m - self._paid >= self.p.climb_after_reel_m
-        )
-        if (
-            heavy
-            and reeled
-            and self._heavy_since_t is not None
-            and t - self._heavy_since_t >= self.p.climb_confirm_s
-        ):
-            self.flight.goto(*self._climb_xy, self.p.hover_altitude_m + self.p.lift_climb_m)
-            self._climb_xy = None
-
     def _on_lift(self, t: float) -> None:
-        assert self._touchdown_m is not None and self._levels is not None
-        if not self._over_lift_point(t):
+        assert self._touchdown_m is not None and self.load.levels is not None
+        if not self._lift.over_the_grasp(t):
             self._command(0.0)
             return
-        self._climb_once_taut(t)
-        self._command(-self._lift_speed())
+        self._lift.climb_once_case_hangs(t, self._paid)
+        self._command(-self._lift.reel_in_speed(self._paid, self._touchdown_m))
         clear_m = max(self._stow_m or 0.0, self._touchdown_m - self.p.verify_height_m)
         if self._paid > clear_m + self.p.length_tolerance_m:
             return
-        if not self._samples:
+        if not self.load.weighing_started:
             self.times["lifted"].append(t)
-            self._lift_clear_t = t
-        if self._filter.value is not None:
-            self._samples.append(self._filter.value)
-        if t - self._lift_clear_t < self.p.verify_window_s:
+        if not self.load.weigh_lifted(t):
             return
-        load = statistics.median(self._samples)
-        if load > self._levels.target_above_n:
+        verdict = self.load.judge_lift()
+        if verdict.with_target:
             self.claimed_success = True
-            self._verified_load_n = load
             self.times["verified"].append(t)
-            self._enter(t, Phase.STOW, f"retrieval verified: {load:.1f} N")
+            self._enter(t, Phase.STOW, f"retrieval verified: {verdict.load_n:.1f} N")
         else:
-            self._retract(t, f"grasp_not_verified:{load:.1f}N")
+            self._retract(t, f"grasp_not_verified:{verdict.load_n:.1f}N")
 
     def _on_stow(self, t: float) -> None:
         assert self._stow_m is not None
-        self._dwell_a.duration_s = self.p.drop_dwell_s
-        if self._dwell_a.update(t, self.load_state is not LoadState.HANGING_WITH_TARGET):
+        target_gone = self.load.state is not LoadState.HANGING_WITH_TARGET
+        if self._timers.robot_alone_while_stowing.update(t, target_gone):
             self.claimed_success = False
             self._retract(t, "target_dropped")
             return
@@ -580,26 +480,23 @@ class MissionManager:
         goal = max(self._stow_m, self._touchdown_m - self.p.retract_clearance_m)
         if not self._go_to_length(goal, self.p.lift_speed_mps):
             return
-        if self._goal_reached_t is None:
-            self._goal_reached_t = t
-        state = self.load_state
-        self._dwell_a.duration_s = self.p.touchdown_dwell_s
-        self._dwell_b.duration_s = self.p.touchdown_dwell_s
-        if (
-            self._dwell_b.update(t, state is LoadState.HANGING_WITH_TARGET)
-            and not self.claimed_success
-        ):
+        self._timers.at_retract_length.update(t, True)  # latched: runs from the first arrival
+        state = self.load.state
+        target_aboard = self._timers.target_aboard_after_retract.update(
+            t, state is LoadState.HANGING_WITH_TARGET
+        )
+        if target_aboard and not self.claimed_success:
             # The robot holds the target although no grasp was confirmed (message lost).
-            self._samples = []
+            self.load.restart_weighing()
             self.times["grasp_confirmed"].append(t)
             self._enter(t, Phase.LIFT, "load says the target is on board")
             return
-        if self._dwell_a.update(t, state is LoadState.HANGING):
+        if self._timers.robot_alone_after_retract.update(t, state is LoadState.HANGING):
             if self._link_lost_t is not None and self._last_rx_t <= self._link_lost_t:
                 self._enter(t, Phase.LINK_WAIT, "robot clear; waiting for the link")
             else:
                 self._next_attempt_or_give_up(t)
-        elif t - self._goal_reached_t > self.p.retract_check_s:
+        elif self._timers.at_retract_length.held_for(t) > self.p.retract_check_s:
             self._give_up(t, Outcome.TETHER_FAULT, f"no hanging load after retract ({state})")
 
     def _on_link_wait(self, t: float) -> None:
@@ -608,7 +505,7 @@ class MissionManager:
         if self._last_rx_t > self._link_lost_t:
             self._link_lost_t = None
             self._next_attempt_or_give_up(t)
-        elif t - self._entered_t > self.p.link_recover_timeout_s:
+        elif self._timers.time_in_phase(t) > self.p.link_recover_timeout_s:
             self._give_up(t, Outcome.LINK_LOST, "link not back")
         elif self._elapsed(t) > self.p.mission_time_limit_s:
             self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up waiting for link")
@@ -639,7 +536,7 @@ class MissionManager:
         self._command(0.0)
         if self._hover_settled(t):
             self._begin_attempt(t, "over the new drop point")
-        elif t - self._entered_t > self.p.flight_timeout_s:
+        elif self._timers.time_in_phase(t) > self.p.flight_timeout_s:
             self._give_up(t, Outcome.FLIGHT_TIMEOUT, "new drop point not reached")
         elif self._elapsed(t) > self.p.mission_time_limit_s:
             self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up repositioning")

@@ -6,14 +6,15 @@ Defaults trace to ../shared/reference/*.md (HW = hardware.md, LINK = link.md) or
 
 from __future__ import annotations
 
-import math
-
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.winch_motor import WinchMotorSpec
 
 
 class DroneMissionParams(BaseModel):
+    """Everything the drone's mission manager is tuned by (YAML section `drone`)."""
+
     model_config = ConfigDict(extra="forbid")
 
     # --- geometry of the mission ----------------------------------------------------------
@@ -55,18 +56,10 @@ class DroneMissionParams(BaseModel):
     )
 
     # --- winch (Robotis MX-64AR on a drum) --------------------------------------------------
-    servo_no_load_rpm: float = Field(58.0, gt=0.0, description="MX-64AR at 11.1 V (HW).")
-    servo_stall_torque_nm: float = Field(5.5, gt=0.0, description="MX-64AR at 11.1 V (HW).")
-    continuous_torque_fraction: float = Field(
-        0.2,
-        gt=0.0,
-        le=1.0,
-        description="Robotis e-Manual: stable motion for loads <= 1/5 of stall torque.",
-    )
-    drum_radius_m: float = Field(
-        0.020,
-        gt=0.0,
-        description="Largest drum whose design load stays <= 1/5 of stall (see docs) (est.).",
+    winch_motor: WinchMotorSpec = Field(
+        default_factory=WinchMotorSpec,
+        description="The winch servo and its drum (spibot.core.winch_motor: HW, e-Manual); "
+        "the same figures as the simulated winch and the hardware driver.",
     )
     robot_mass_design_kg: float = Field(
         2.5, gt=0.0, description="Upper end of the plausible robot mass 1.8-2.5 kg (HW est.)."
@@ -279,13 +272,13 @@ class DroneMissionParams(BaseModel):
     # --- derived figures -------------------------------------------------------------------
     @property
     def no_load_line_speed_mps(self) -> float:
-        """v0 = omega0 * r."""
-        return self.servo_no_load_rpm * 2.0 * math.pi / 60.0 * self.drum_radius_m
+        """v0 = omega0 * r (the winch motor's)."""
+        return self.winch_motor.no_load_line_speed_mps
 
     @property
     def stall_tension_n(self) -> float:
-        """T_stall = tau_stall / r."""
-        return self.servo_stall_torque_nm / self.drum_radius_m
+        """T_stall = tau_stall / r (the winch motor's)."""
+        return self.winch_motor.stall_tension_n
 
     @property
     def design_load_n(self) -> float:
@@ -307,11 +300,12 @@ class DroneMissionParams(BaseModel):
 
     @model_validator(mode="after")
     def _check_consistency(self) -> DroneMissionParams:
-        if self.design_load_n > self.continuous_torque_fraction * self.stall_tension_n:
+        continuous_fraction = self.winch_motor.continuous_torque_fraction
+        if self.design_load_n > continuous_fraction * self.stall_tension_n:
             raise ValueError(
                 f"design load {self.design_load_n:.1f} N exceeds "
-                f"{self.continuous_torque_fraction:.2f} x stall tension "
-                f"{self.stall_tension_n:.1f} N: use a smaller drum_radius_m"
+                f"{continuous_fraction:.2f} x stall tension "
+                f"{self.stall_tension_n:.1f} N: use a smaller winch_motor.drum_radius_m"
             )
         limit = self.line_speed_limit_mps
         for name in ("descent_speed_mps", "lift_speed_mps"):

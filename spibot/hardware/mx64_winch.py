@@ -31,6 +31,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.core.winch_motor import WinchMotorSpec
 from spibot.devices import WinchReading
 
 # Control table, MX-64(2.0) / Protocol 2.0 (reference/hardware.md, "Robotis MX-64AR").
@@ -74,24 +75,15 @@ class Mx64WinchConfig(BaseModel):
     port: str = Field("/dev/ttyUSB0", description="USB-RS485 adapter (U2D2) on the drone (est.).")
     baud: int = Field(57600, gt=0, description="Factory Baud Rate 1 = 57600 (HW).")
     servo_id: int = Field(1, ge=0, le=252, description="Factory ID 1 (e-manual).")
-    drum_radius_m: float = Field(
-        0.020,
-        gt=0.0,
-        description="Effective drum radius to the line's centre; 20 mm, shared with "
-        "DroneMissionParams and SimWinchParams (275 N stall tension, 0.121 m/s no-load; the "
-        "HW note's 15 mm drum would cap the loaded line speed at 0.078 m/s). Measure it.",
+    motor: WinchMotorSpec = Field(
+        default_factory=WinchMotorSpec,
+        description="MX-64AR figures and the drum radius (one copy, shared with the drone "
+        "params and the sim winch): commands are clipped to its no-load line speed, the load "
+        "is its torque constant times the current over the drum radius. Measure the drum.",
     )
     payout_direction: Literal[1, -1] = Field(
         1,
         description="+1 if paying out increases Present Position, -1 if the drum is wound the other way.",
-    )
-    no_load_rpm: float = Field(
-        58.0, gt=0.0, description="No-load speed at 11.1 V (HW); commands are clipped to it."
-    )
-    torque_constant_nm_per_a: float = Field(
-        1.41,
-        gt=0.0,
-        description="5.5 N.m / 3.9 A at 11.1 V stall (MX-64(2.0) e-manual; est. as linear).",
     )
     max_payout_m: float = Field(
         3.5,
@@ -140,15 +132,16 @@ def line_m_to_counts(line_m: float, drum_radius_m: float) -> float:
 
 
 def max_line_speed_mps(config: Mx64WinchConfig) -> float:
-    return config.no_load_rpm / 60.0 * 2.0 * math.pi * config.drum_radius_m
+    """The no-load line speed: the fastest command the servo gets."""
+    return config.motor.no_load_line_speed_mps
 
 
 def current_units_to_load_n(units: int, config: Mx64WinchConfig) -> float:
     """Present Current -> tether tension. Holding or reeling in against the load drives the
     motor in the reel-in sense; a wire cannot push, so the opposite sign reads as 0 N."""
     amps = units * AMPS_PER_CURRENT_UNIT
-    torque = config.torque_constant_nm_per_a * amps
-    return max(0.0, -config.payout_direction * torque / config.drum_radius_m)
+    torque = config.motor.torque_constant_nm_per_a * amps
+    return max(0.0, -config.payout_direction * torque / config.motor.drum_radius_m)
 
 
 @dataclass
@@ -238,7 +231,7 @@ class Mx64Winch:
         if abs(speed_mps) > v_max:
             self.stats.clipped_commands += 1
             speed_mps = math.copysign(v_max, speed_mps)
-        units = int(round(abs(speed_to_velocity_units(speed_mps, cfg.drum_radius_m))))
+        units = int(round(abs(speed_to_velocity_units(speed_mps, cfg.motor.drum_radius_m))))
         if units == 0:
             self._hold()
             return
@@ -270,8 +263,9 @@ class Mx64Winch:
         """Signed register values -> SI reading (pure apart from the zero)."""
         cfg = self.config
         zero = self._zero_counts or 0
-        paid_out = cfg.payout_direction * counts_to_line_m(position - zero, cfg.drum_radius_m)
-        speed = cfg.payout_direction * velocity_units_to_speed(velocity, cfg.drum_radius_m)
+        drum = cfg.motor.drum_radius_m
+        paid_out = cfg.payout_direction * counts_to_line_m(position - zero, drum)
+        speed = cfg.payout_direction * velocity_units_to_speed(velocity, drum)
         return WinchReading(
             t=t,
             paid_out_m=paid_out,
@@ -284,7 +278,7 @@ class Mx64Winch:
     def _line_to_counts(self, line_m: float) -> int:
         cfg = self.config
         zero = self._zero_counts or 0
-        counts = zero + cfg.payout_direction * line_m_to_counts(line_m, cfg.drum_radius_m)
+        counts = zero + cfg.payout_direction * line_m_to_counts(line_m, cfg.motor.drum_radius_m)
         return int(round(max(-EXTENDED_POSITION_LIMIT, min(EXTENDED_POSITION_LIMIT, counts))))
 
     def _hold(self) -> None:

@@ -1,8 +1,9 @@
 """Hardware configuration of the real SPIBOT and the functions that build its device set.
 
 `HardwareConfig` gathers every port, pin, bus number, address and servo mapping (load it from
-YAML with `load_hardware_config`). `build_robot_devices` opens the robot's drivers
-(servo bus, ultrasonic pair, FSR ADC, IMU) and `build_winch` the drone's winch. Library
+YAML with `load_hardware_config`). `build_hardware_robot` opens the robot's drivers
+(servo bus, ultrasonic pair, FSR ADC, IMU) into a `HardwareRobot`: the runtime's
+`RobotDevices` plus what closing them takes. `build_winch` opens the drone's winch. Library
 objects (serial port, GPIO, SMBus) can be injected, which is how the tests run without a
 Jetson; otherwise pyserial, Jetson.GPIO and smbus2 are imported only here, on demand.
 """
@@ -18,19 +19,19 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from spibot.config import load_model
-from spibot.devices import ForceSensor, Imu, Rangefinder, ServoBus
 from spibot.hardware.ads1115_fsr import Ads1115Config, Ads1115Fsr
 from spibot.hardware.hcsr04 import GpioBackend, HcSr04Array, HcSr04Config, JetsonGpio
 from spibot.hardware.hiwonder_bus import JOINT_NAMES, HiwonderBusConfig, HiwonderServoBus
 from spibot.hardware.mpu6050 import Mpu6050, Mpu6050Config
 from spibot.hardware.mx64_winch import Mx64Winch, Mx64WinchConfig
+from spibot.robot.devices import RobotDevices
 
 __all__ = [
     "JOINT_NAMES",
     "HardwareConfig",
-    "RobotDevices",
+    "HardwareRobot",
     "ServoDirectionPins",
-    "build_robot_devices",
+    "build_hardware_robot",
     "build_winch",
     "load_hardware_config",
 ]
@@ -73,13 +74,10 @@ def load_hardware_config(path: str | Path | None) -> HardwareConfig:
 
 
 @dataclass
-class RobotDevices:
-    """The robot's devices, as the onboard runtime sees them (spibot.devices protocols)."""
+class HardwareRobot:
+    """The real robot's drivers: `devices` for the runtime, `close()` to release them."""
 
-    servo_bus: ServoBus
-    rangefinders: dict[str, Rangefinder]
-    force: ForceSensor
-    imu: Imu
+    devices: RobotDevices
     ultrasonic_array: HcSr04Array | None = None
     _closers: list[Callable[[], None]] = field(default_factory=list, repr=False)
 
@@ -88,6 +86,12 @@ class RobotDevices:
         for closer in reversed(self._closers):
             with contextlib.suppress(OSError):
                 closer()
+
+    def __enter__(self) -> HardwareRobot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def direction_callback(gpio: GpioBackend, pins: ServoDirectionPins) -> Callable[[bool], None]:
@@ -103,15 +107,18 @@ def direction_callback(gpio: GpioBackend, pins: ServoDirectionPins) -> Callable[
     return set_direction
 
 
-def build_robot_devices(
+def build_hardware_robot(
     config: HardwareConfig | None = None,
     *,
     serial_port: Any | None = None,
     gpio: GpioBackend | None = None,
     smbus_factory: Callable[[int], Any] | None = None,
     start_ultrasonic_thread: bool = True,
-) -> RobotDevices:
-    """Open the robot's drivers. Injected objects replace pyserial / Jetson.GPIO / smbus2."""
+) -> HardwareRobot:
+    """Open the robot's drivers. Injected objects replace pyserial / Jetson.GPIO / smbus2.
+
+    The rangefinders come in the order of `config.ultrasonic.sensors` (front, rear).
+    """
     config = config or HardwareConfig()
     closers: list[Callable[[], None]] = []
     if gpio is None:
@@ -148,8 +155,9 @@ def build_robot_devices(
     closers.append(array.close)  # also cleans up the GPIO pins (servo direction too)
     if start_ultrasonic_thread:
         array.start()
-    rangefinders = {name: array.rangefinder(name) for name in array.names}
-    return RobotDevices(servo_bus, rangefinders, force, imu, array, closers)
+    ranges = [array.rangefinder(name) for name in array.names]
+    devices = RobotDevices(servos=servo_bus, ranges=ranges, force=force, imu=imu)
+    return HardwareRobot(devices, array, closers)
 
 
 def build_winch(

@@ -2,7 +2,9 @@
 
 The same `RobotRuntime` as in simulation; only the devices (spibot.hardware drivers), the link
 port (the SiK radio on a serial port) and the clock (monotonic wall time) differ. Every tick
-is logged to a crash-safe MCAP file. A tick that overruns is counted, never skipped silently.
+is logged to a crash-safe MCAP file on the same topics as a simulated mission's robot side
+(spibot.robot.tick_log, spibot.logs.link_topics). A tick that overruns is counted, never
+skipped silently.
 """
 
 from __future__ import annotations
@@ -14,15 +16,31 @@ from pathlib import Path
 
 from spibot.devices import RadioPort
 from spibot.link.endpoint import LinkEndpoint
+from spibot.logs.link_topics import log_link_frames
 from spibot.logs.mcap_log import McapLog
-from spibot.robot.runtime import RobotDevices, RobotRuntime, RuntimeParams
+from spibot.robot.devices import RobotDevices
+from spibot.robot.runtime import RobotRuntime, RuntimeParams, TickRecord
+from spibot.robot.tick_log import log_robot_sent, log_tick
 
 
 @dataclass
 class LoopStats:
+    """How the fixed-rate loop kept time."""
+
     ticks: int = 0
     overruns: int = 0
     worst_tick_s: float = 0.0
+
+
+def _log_tick(
+    log: McapLog | None, record: TickRecord, runtime: RobotRuntime, link: LinkEndpoint
+) -> None:
+    frames = link.drain_frames()  # drained without a log too, or they pile up in memory
+    if log is None:
+        return
+    log_robot_sent(log, record, runtime.attempt)
+    log_tick(log, record)
+    log_link_frames(log, "robot", frames)
 
 
 def run_onboard(
@@ -46,20 +64,7 @@ def run_onboard(
     try:
         while duration_s is None or clock() - t0 < duration_s:
             start = clock()
-            rec = runtime.tick(start - t0)
-            if log is not None:
-                rec.log_to(log)
-                for fr in link.drain_frames():
-                    log.write(
-                        "/link/robot",
-                        fr.t,
-                        {"direction": fr.direction, "msg_type": fr.msg_type, "hex": fr.data.hex()},
-                    )
-                for name in rec.sent:
-                    if name != "RobotStatus":
-                        log.mark_event(rec.t, "robot_sent", message=name)
-            else:
-                link.drain_frames()
+            _log_tick(log, runtime.tick(start - t0), runtime, link)
             stats.ticks += 1
             elapsed = clock() - start
             stats.worst_tick_s = max(stats.worst_tick_s, elapsed)
@@ -84,26 +89,17 @@ def run_onboard_hardware(
     duration_s: float | None = None,
 ) -> LoopStats:
     """Build the real devices and the serial radio, then run the loop (on the Jetson)."""
-    from spibot.hardware.robot_devices import build_robot_devices, load_hardware_config
+    from spibot.hardware.robot_devices import build_hardware_robot, load_hardware_config
     from spibot.link.serial_port import SerialRadioPort
 
     config = load_hardware_config(hardware_config)
-    hw = build_robot_devices(config)
-    devices = RobotDevices(
-        servos=hw.servo_bus,
-        ranges=[hw.rangefinders["front"], hw.rangefinders["rear"]],
-        force=hw.force,
-        imu=hw.imu,
-    )
-    log_dir.mkdir(parents=True, exist_ok=True)
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    try:
+    with build_hardware_robot(config) as hardware:
+        log_dir.mkdir(parents=True, exist_ok=True)
+        stamp = time.strftime("%Y%m%d-%H%M%S")
         return run_onboard(
-            devices,
+            hardware.devices,
             SerialRadioPort(radio_url),
             planner,
             log_path=log_dir / f"robot-{stamp}.mcap",
             duration_s=duration_s,
         )
-    finally:
-        hw.close()

@@ -11,12 +11,13 @@ Mission modes around the paper's per-tick selection:
   the ground phase is over (the paper's "Retrieving", Fig. 4-F, is the drone's action);
 - retry_wait: RetryRequest sent; folded until the drone starts the next attempt.
 s_u is "a retry is needed": the IMU tilt rule OR a failed grasp (paper: "If an unstable state is
-detected or the robot fails to grasp the target, the retrying action initiates").
+detected or the robot fails to grasp the target, the retrying action initiates"). The
+estimator owns it: the runtime reports a failed grasp (`on_grasp_failed`) and reads s_u back
+from `estimator.state(t)` like every other state variable.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
@@ -38,9 +39,10 @@ from spibot.core.messages import (
 )
 from spibot.core.planners import make_planner
 from spibot.core.planners.base import Planner
-from spibot.devices import ForceSensor, Imu, Rangefinder, ServoBus
-from spibot.logs.mcap_log import McapLog
 from spibot.robot.behaviours import BehaviourParams, Behaviours
+from spibot.robot.devices import RobotDevices
+
+__all__ = ["Mode", "RobotDevices", "RobotLink", "RobotRuntime", "RuntimeParams", "TickRecord"]
 
 
 class RobotLink(Protocol):
@@ -72,15 +74,9 @@ class RuntimeParams(BaseModel):
 
 
 @dataclass
-class RobotDevices:
-    servos: ServoBus
-    ranges: list[Rangefinder]
-    force: ForceSensor
-    imu: Imu
-
-
-@dataclass
 class TickRecord:
+    """What one tick did and why (spibot.robot.tick_log writes it to the MCAP log)."""
+
     t: float
     mode: str
     action: str
@@ -93,24 +89,6 @@ class TickRecord:
     received: list[str]
     readings: dict
     grasp_phase: str | None = None
-
-    def log_to(self, log: McapLog) -> None:
-        """The tick's decision and the device readings behind it, on their MCAP topics."""
-        log.write(
-            "/robot/tick",
-            self.t,
-            {
-                "mode": self.mode,
-                "action": self.action,
-                "state": self.state,
-                "decision": self.decision,
-                "v_mps": self.v_mps,
-                "omega_radps": self.omega_radps,
-                "joints": self.joints,
-                "grasp_phase": self.grasp_phase,
-            },
-        )
-        log.write("/robot/readings", self.t, self.readings)
 
 
 class RobotRuntime:
@@ -135,13 +113,17 @@ class RobotRuntime:
         self.behaviours = Behaviours(self.p.behaviours)
         self.mode = Mode.WAITING
         self.attempt = 0
-        self.grasp_failed = False
         self._retry_sent = False
         self._t_status: float | None = None
         self._want_positions = False
         self._booted = False
         self.t_start = 0.0
         self.last_action = Action.IDLE
+
+    @property
+    def grasp_failed(self) -> bool:
+        """This attempt's grasp failed (the estimator keeps it, as part of s_u)."""
+        return self.estimator.grasp_failed
 
     # -- inputs ----------------------------------------------------------------------------
     def _read_devices(self) -> dict:
@@ -170,7 +152,6 @@ class RobotRuntime:
             self.attempt = msg.attempt
             self.t_start = t
             self.mode = Mode.GROUND
-            self.grasp_failed = False
             self._retry_sent = False
             self.behaviours.reset()
             self.planner.reset()
@@ -193,8 +174,6 @@ class RobotRuntime:
             received.append(type(msg).__name__)
             self._handle(msg, t)
         state = self.estimator.state(t)
-        if self.grasp_failed and state.mission_started:
-            state = dataclasses.replace(state, unstable=True)
         decision = self.planner.decide(state, t)
         action = decision.action
         measured = None
@@ -247,7 +226,7 @@ class RobotRuntime:
                 self.estimator.on_event(MissionEvent.GRASP_CONFIRMED, t)
                 self.mode = Mode.RETRIEVING
             elif grasp.phase == "failed":
-                self.grasp_failed = True
+                self.estimator.on_grasp_failed(t)
         if action == Action.RETRY and not self._retry_sent:
             reason = RetryReason.GRASP_FAILED if self.grasp_failed else RetryReason.UNSTABLE
             self.link.send(RetryRequest(reason), t)

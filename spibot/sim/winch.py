@@ -1,30 +1,31 @@
 """The simulated MX-64AR winch: line paid out = the tether tendon's length limit.
 
 Implements `spibot.devices.Winch`. The motor's torque-speed line limits the line speed under
-load (no-load 58 rpm at 11.1 V, stall 5.5 N.m; drum radius shared with the drone params), and
-the load it reports comes from the motor current: a low-passed tether tension with current-sense
-noise and a gear-friction bias that follows the direction of motion.
+load (the motor and drum figures are `spibot.core.winch_motor.WinchMotorSpec`, shared with the
+drone params and the hardware driver), and the load it reports comes from the motor current: a
+low-passed tether tension with current-sense noise and a gear-friction bias that follows the
+direction of motion.
 """
 
 from __future__ import annotations
-
-import math
 
 import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.core.winch_motor import WinchMotorSpec
 from spibot.devices import WinchReading
 
 
 class SimWinchParams(BaseModel):
+    """The simulated winch: its motor, the line on the drum and the current sensing."""
+
     model_config = ConfigDict(extra="forbid")
 
-    drum_radius_m: float = Field(
-        0.020, gt=0, description="Same as DroneMissionParams: 275 N stall tension, 0.121 m/s."
+    motor: WinchMotorSpec = Field(
+        default_factory=WinchMotorSpec,
+        description="MX-64AR on its drum: the torque-speed line and the stall tension.",
     )
-    no_load_rpm: float = Field(58.0, gt=0, description="MX-64AR at 11.1 V (HW).")
-    stall_torque_nm: float = Field(5.5, gt=0, description="MX-64AR at 11.1 V (HW).")
     stowed_length_m: float = Field(
         0.15, gt=0, description="Wire from the winch site to the top plate when stowed (est.)."
     )
@@ -76,8 +77,8 @@ class SimWinch:
         self._load = 0.0
         self._t_next = 0.0
         self._pending: WinchReading | None = None
-        self.no_load_speed_mps = self.p.no_load_rpm * 2 * math.pi / 60 * self.p.drum_radius_m
-        self.stall_tension_n = self.p.stall_torque_nm / self.p.drum_radius_m
+        self.no_load_speed_mps = self.p.motor.no_load_line_speed_mps
+        self.stall_tension_n = self.p.motor.stall_tension_n
         self._apply_length()
 
     def set_line_speed(self, speed_mps: float) -> None:

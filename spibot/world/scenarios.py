@@ -1,7 +1,9 @@
 """Scenario definitions and per-seed episode randomisation.
 
-A scenario (`flat`, `pontoon`, `grass`, `coastal_mats`, `ship_deck`, `uneven_landing`) names the
-terrain, the deck motion, the wind ranges, the perception and link presets and the landing
+A scenario (`flat`, `pontoon`, `grass`, `coastal_mats`, `ship_deck` and its sea states
+`ship_deck_ss2`..`ss4`, `uneven_landing`: the table `SCENARIOS`) names the terrain (a kind of
+the `spibot.world.terrain` registry), the deck motion (the terrain kind's own preset unless the
+scenario names a sea state), the wind ranges, the perception and link presets and the landing
 geometry. `sample_episode(scenario, seed)` draws everything random from one seed: the target
 yaw, the landing points (~1 m from the target, any bearing, any robot heading; a list so a retry
 relands elsewhere), the wind, and independent sub-seeds for every random model (terrain, deck
@@ -15,7 +17,7 @@ Coordinates: the terrain/deck frame, target at the origin, z up.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -27,7 +29,15 @@ from spibot.world.perception_model import (
     SimulatedTargetDetector,
     perception_preset,
 )
-from spibot.world.terrain import BumpParams, Heightfield, TerrainParams, add_bump, make_terrain
+from spibot.world.terrain import (
+    TERRAINS,
+    BumpParams,
+    Heightfield,
+    TerrainParams,
+    add_bump,
+    make_terrain,
+    terrain_params,
+)
 from spibot.world.wind import DroneHoverParams, DroneStationKeeping, WindField, WindParams
 
 TWO_PI = 2.0 * np.pi
@@ -40,7 +50,9 @@ class ScenarioParams(BaseModel):
 
     name: str = Field(description="Scenario name.")
     description: str = Field("", description="What the scenario stands for.")
-    terrain: TerrainParams = Field(default_factory=TerrainParams, description="Ground.")
+    terrain: TerrainParams = Field(
+        default_factory=TERRAINS["flat"].params, description="Ground: any registered kind."
+    )
     deck: DeckMotionParams = Field(
         default_factory=DeckMotionParams, description="Surface motion (SS0 = still ground)."
     )
@@ -88,15 +100,22 @@ class ScenarioParams(BaseModel):
         return self
 
 
+def _on(kind: str, sea_state: str | None = None, **fields: Any) -> ScenarioParams:
+    """A scenario on terrain `kind`, its deck moved by the kind's own preset unless sea_state."""
+    terrain = TERRAINS[kind]
+    deck = DeckMotionParams(sea_state=sea_state or terrain.motion)
+    return ScenarioParams(terrain=terrain.params(), deck=deck, **fields)
+
+
 def _ship(sea_state: str, name: str = "ship_deck") -> ScenarioParams:
     # Wind by sea state: WMO sea state vs Beaufort (SS2 ~ Bft 2-3, SS3 ~ Bft 3-4,
     # SS4 ~ Bft 4-5), lower ends since a sea also carries swell (est.).
     wind = {"SS2": (2.0, 5.0), "SS3": (4.0, 8.0), "SS4": (6.0, 10.0)}[sea_state]
-    return ScenarioParams(
+    return _on(
+        "ship_deck",
+        sea_state,
         name=name,
         description=f"Steel deck of a 10-20 m vessel in sea state {sea_state} (MBZIRC).",
-        terrain=TerrainParams(kind="ship_deck"),
-        deck=DeckMotionParams(sea_state=sea_state),
         wind_speed_mps=wind,
         turbulence_intensity=(0.1, 0.2),
         perception_preset="high_noise",
@@ -104,63 +123,49 @@ def _ship(sea_state: str, name: str = "ship_deck") -> ScenarioParams:
     )
 
 
-def _base(name: str) -> ScenarioParams:
-    if name == "flat":
-        return ScenarioParams(name="flat", description="Flat hard floor, no wind, still.")
-    if name == "pontoon":
-        return ScenarioParams(
+# Every scenario by name; the ship_deck_ssN names let suites, exports and missions pick a sea
+# state by name (ship_deck itself is SS3).
+SCENARIOS: dict[str, ScenarioParams] = {
+    scenario.name: scenario
+    for scenario in (
+        _on("flat", name="flat", description="Flat hard floor, no wind, still."),
+        _on(
+            "pontoon",
             name="pontoon",
             description="Floating pontoon on a lake (paper's test site): planks, gentle motion.",
-            terrain=TerrainParams(kind="pontoon"),
-            deck=DeckMotionParams(sea_state="pontoon"),
             wind_speed_mps=(1.0, 4.0),
             turbulence_intensity=(0.1, 0.2),
-        )
-    if name == "grass":
-        return ScenarioParams(
+        ),
+        _on(
+            "grass",
             name="grass",
             description="Grass field (paper's test site): soft, uneven.",
-            terrain=TerrainParams(kind="grass"),
             wind_speed_mps=(1.0, 4.0),
             turbulence_intensity=(0.15, 0.3),
-        )
-    if name == "coastal_mats":
-        return ScenarioParams(
+        ),
+        _on(
+            "coastal_mats",
             name="coastal_mats",
             description="Rubber mats on coastal sand (paper's test site): edges, gaps, tilt.",
-            terrain=TerrainParams(kind="coastal_mats"),
             wind_speed_mps=(2.0, 6.0),
             turbulence_intensity=(0.15, 0.3),
-        )
-    if name == "ship_deck":
-        return _ship("SS3")
-    if name.startswith("ship_deck_ss"):
-        # Named sea states, so suites, exports and missions can pick one by name.
-        return _ship(name[-3:].upper(), name)
-    if name == "uneven_landing":
-        return ScenarioParams(
+        ),
+        _ship("SS3"),
+        _ship("SS2", "ship_deck_ss2"),
+        _ship("SS3", "ship_deck_ss3"),
+        _ship("SS4", "ship_deck_ss4"),
+        _on(
+            "grass",
             name="uneven_landing",
             description="Fig. 5: the first landing tips the robot on a rock, it asks for a "
             "retry, the drone relands it elsewhere and the next attempt succeeds.",
-            terrain=TerrainParams(kind="grass"),
             wind_speed_mps=(1.0, 4.0),
             turbulence_intensity=(0.15, 0.3),
             bump=BumpParams(),
-        )
-    raise AssertionError(name)
-
-
-SCENARIO_NAMES: tuple[str, ...] = (
-    "flat",
-    "pontoon",
-    "grass",
-    "coastal_mats",
-    "ship_deck",
-    "ship_deck_ss2",
-    "ship_deck_ss3",
-    "ship_deck_ss4",
-    "uneven_landing",
-)
+        ),
+    )
+}
+SCENARIO_NAMES: tuple[str, ...] = tuple(SCENARIOS)
 
 
 def scenario_names() -> tuple[str, ...]:
@@ -184,13 +189,13 @@ def scenario_params(
         if sea_state not in ("SS2", "SS3", "SS4"):
             raise ConfigError(f"ship_deck sea_state must be SS2, SS3 or SS4, not {sea_state!r}")
         return _ship(sea_state)
-    params = _base(name)
+    params = SCENARIOS[name]
     if terrain_kind is not None:
         if name != "uneven_landing" or terrain_kind not in ("grass", "coastal_mats"):
             raise ConfigError(
                 "terrain_kind applies to uneven_landing only: 'grass' or 'coastal_mats'"
             )
-        params = params.model_copy(update={"terrain": TerrainParams(kind=terrain_kind)})
+        params = params.model_copy(update={"terrain": terrain_params(terrain_kind)})
     return params
 
 

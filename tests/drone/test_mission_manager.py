@@ -15,13 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from pydantic import ValidationError
 
 from spibot.core.constants import GRAVITY_MPS2
 from spibot.core.dwell import Dwell
-from spibot.core.load_state import LoadState
 from spibot.core.messages import (
     AbortMission,
     GraspConfirmed,
@@ -33,8 +29,9 @@ from spibot.core.messages import (
 )
 from spibot.devices import TargetObservation, WinchReading
 from spibot.drone.mission_manager import MissionManager, Outcome, Phase
+from spibot.drone.mission_summary import MissionSummary
 from spibot.drone.params import DroneMissionParams
-from spibot.drone.tether_load import LoadLevels, TetherLoadFilter
+from spibot.drone.phases import TERMINAL
 
 DT = 0.05  # 20 Hz manager rate
 TARGET_XY = (1.0, 0.0)
@@ -257,9 +254,9 @@ def drop_length(world: FakeWorld) -> float:
 def test_retry_then_grasp_succeeds_on_attempt_two():
     mgr, world, link, trace = run([Attempt("retry", 5.0), Attempt("grasp", 8.0)])
     s = mgr.summary()
-    assert mgr.done and s["outcome"] == "success" and s["claimed_success"] is True
-    assert s["attempts"] == 2 and s["retries"] == 1
-    assert s["retry_reasons"] == ["retry_request:unstable"]
+    assert mgr.done and s.outcome is Outcome.SUCCESS and s.claimed_success is True
+    assert s.attempts == 2 and s.retries == 1
+    assert s.retry_reasons == ("retry_request:unstable",)
     starts = link.of_type(StartMission)
     assert sorted({m.attempt for _, m, _ in starts}) == [1, 2]
     # truth agrees: the target is on board and the robot is stowed
@@ -271,27 +268,27 @@ def test_retry_then_grasp_succeeds_on_attempt_two():
     t_second = min(t for t, m, _ in starts if m.attempt == 2)
     between = [paid for t, _, paid in trace if t_retry < t < t_second]
     assert min(between) <= drop_length(world) - 0.95
-    first, second = (np.array(p) for p in s["drop_points"][:2])
+    first, second = (np.array(p) for p in s.drop_points[:2])
     target = np.array(TARGET_XY)
     assert np.linalg.norm(second - target) == pytest.approx(1.0, abs=1e-9)
     b1 = math.atan2(*(first - target)[::-1])
     b2 = math.atan2(*(second - target)[::-1])
     assert abs(math.remainder(b2 - b1, 2 * math.pi)) == pytest.approx(math.radians(120), abs=1e-6)
     # the drone actually flew there before lowering again
-    phases = [tr["to"] for tr in s["transitions"]]
+    phases = [tr["to"] for tr in s.transitions]
     assert phases[phases.index("retract") :][:3] == ["retract", "reposition", "lower"]
     # phase times in order
-    times = s["times"]
+    times = s.times
     assert times["descent_start"][0] < times["touchdown"][0] < times["start_sent"][0]
     assert times["grasp_confirmed"][0] < times["lifted"][0] < times["verified"][0]
-    assert s["verified_load_n"] > s["hanging_load_n"] + 0.5 * 1.0 * GRAVITY_MPS2
-    json.dumps(s)  # plain data for the report
+    assert s.verified_load_n > s.hanging_load_n + 0.5 * 1.0 * GRAVITY_MPS2
+    json.dumps(s.to_dict())  # plain data for the report
 
 
 def test_touchdown_detected_slack_paid_and_start_sent_after_touchdown():
     mgr, world, link, trace = run([Attempt("grasp", 8.0)])
     s = mgr.summary()
-    t_touch = s["times"]["touchdown"][0]
+    t_touch = s.times["touchdown"][0]
     # truth: the robot's first ground contact
     t_contact = next(t for t, _, paid in trace if paid >= drop_length(world))
     assert t_contact < t_touch < t_contact + 1.5
@@ -299,14 +296,14 @@ def test_touchdown_detected_slack_paid_and_start_sent_after_touchdown():
     assert start.attempt == 1 and t0 > t_touch
     assert paid_at_start - drop_length(world) >= 0.35  # ~0.4 m slack (minus detection lag)
     assert len(link.of_type(StartMission)) == 3  # repeated against radio loss
-    assert s["outcome"] == "success"
+    assert s.outcome is Outcome.SUCCESS
 
 
 def test_target_poses_streamed_during_ground_phase_only():
     mgr, world, link, _ = run([Attempt("grasp", 8.0)])
     poses = link.of_type(TargetPose)
     t_start = link.of_type(StartMission)[0][0]
-    t_grasp = mgr.summary()["times"]["grasp_confirmed"][0]
+    t_grasp = mgr.summary().times["grasp_confirmed"][0]
     assert all(t_start <= t <= t_grasp for t, _, _ in poses)
     assert len(poses) >= 0.9 * 10 * (t_grasp - t_start) - 2  # the detector's 10 Hz
     assert poses[0][1] == TargetPose(t_capture=poses[0][0] - 0.05, x_m=0.9, y_m=0.1, yaw_rad=0.2)
@@ -315,13 +312,13 @@ def test_target_poses_streamed_during_ground_phase_only():
 def test_calibration_learns_the_hanging_load():
     for mass in (1.8, 2.5):
         mgr, *_ = run([Attempt("grasp", 3.0)], m_robot=mass, seed=3)
-        assert mgr.summary()["hanging_load_n"] == pytest.approx(mass * GRAVITY_MPS2, abs=1.0)
+        assert mgr.summary().hanging_load_n == pytest.approx(mass * GRAVITY_MPS2, abs=1.0)
 
 
 def test_calibration_out_of_bounds_never_lowers():
     mgr, world, link, trace = run([Attempt("grasp", 3.0)], m_robot=4.0)
     s = mgr.summary()
-    assert s["outcome"] == "calibration_failed" and not s["claimed_success"]
+    assert s.outcome is Outcome.CALIBRATION_FAILED and not s.claimed_success
     assert max(paid for _, _, paid in trace) < 0.35
     assert not link.of_type(StartMission) and world.paid_out < 0.02
 
@@ -332,24 +329,24 @@ def test_calibration_out_of_bounds_never_lowers():
 def test_grasp_confirmed_but_load_says_robot_alone_is_not_success():
     mgr, world, link, _ = run([Attempt("false_grasp", 6.0), Attempt("grasp", 6.0)])
     s = mgr.summary()
-    assert s["retry_reasons"][0].startswith("grasp_not_verified")
-    assert s["attempts"] == 2 and s["outcome"] == "success" and s["claimed_success"]
-    assert len(s["times"]["grasp_confirmed"]) == 2 and len(s["times"]["verified"]) == 1
+    assert s.retry_reasons[0].startswith("grasp_not_verified")
+    assert s.attempts == 2 and s.outcome is Outcome.SUCCESS and s.claimed_success
+    assert len(s.times["grasp_confirmed"]) == 2 and len(s.times["verified"]) == 1
 
 
 def test_false_grasps_every_time_give_up_unclaimed():
     mgr, world, link, _ = run([Attempt("false_grasp", 4.0)] * 3)
     s = mgr.summary()
-    assert s["claimed_success"] is False and s["outcome"] == "gave_up_attempts"
-    assert s["attempts"] == 3 and not world.holding_target and world.paid_out < 0.02
+    assert s.claimed_success is False and s.outcome is Outcome.GAVE_UP_ATTEMPTS
+    assert s.attempts == 3 and not world.holding_target and world.paid_out < 0.02
 
 
 def test_give_up_after_max_attempts():
     mgr, world, link, _ = run([Attempt("retry", 3.0)] * 5)
     s = mgr.summary()
-    assert s["outcome"] == "gave_up_attempts" and s["attempts"] == 3 and s["retries"] == 3
+    assert s.outcome is Outcome.GAVE_UP_ATTEMPTS and s.attempts == 3 and s.retries == 3
     assert max(m.attempt for _, m, _ in link.of_type(StartMission)) == 3
-    assert len(s["drop_points"]) == 3 and world.paid_out < 0.02
+    assert len(s.drop_points) == 3 and world.paid_out < 0.02
     assert mgr.phase is Phase.FAILED
 
 
@@ -357,7 +354,7 @@ def test_mission_time_limit_stops_on_the_ground():
     params = DroneMissionParams(mission_time_limit_s=70.0)
     mgr, world, link, _ = run([Attempt("idle")], params=params)
     s = mgr.summary()
-    assert s["outcome"] == "gave_up_time" and s["attempts"] == 1
+    assert s.outcome is Outcome.GAVE_UP_TIME and s.attempts == 1
     abort_t = link.of_type(AbortMission)[0][0]
     assert 70.0 < abort_t < 70.2 and world.paid_out < 0.02
 
@@ -366,7 +363,7 @@ def test_ground_timeout_leads_to_retry():
     params = DroneMissionParams(ground_timeout_s=10.0)
     mgr, *_ = run([Attempt("idle"), Attempt("grasp", 5.0)], params=params)
     s = mgr.summary()
-    assert s["retry_reasons"] == ["ground_timeout"] and s["outcome"] == "success"
+    assert s.retry_reasons == ("ground_timeout",) and s.outcome is Outcome.SUCCESS
 
 
 # --- link loss ------------------------------------------------------------------------------
@@ -382,21 +379,21 @@ def test_link_loss_on_ground_reels_in_then_retries_when_link_returns():
     outage = (t_start + 2.0, t_start + 30.0)
     mgr, world, link, _ = run([Attempt("idle"), Attempt("grasp", 6.0)], outage=outage)
     s = mgr.summary()
-    assert s["retry_reasons"] == ["link_lost"]
+    assert s.retry_reasons == ("link_lost",)
     last_rx = max(t for t, _ in link.received if t < outage[1])
-    t_retract = next(tr["t"] for tr in s["transitions"] if tr["to"] == "retract")
+    t_retract = next(tr["t"] for tr in s.transitions if tr["to"] == "retract")
     assert 5.0 < t_retract - last_rx < 5.0 + 2 * DT
-    assert "link_wait" in [tr["to"] for tr in s["transitions"]]
+    assert "link_wait" in [tr["to"] for tr in s.transitions]
     t_second = min(t for t, m, _ in link.of_type(StartMission) if m.attempt == 2)
     assert t_second > outage[1]
-    assert s["outcome"] == "success" and s["claimed_success"]
+    assert s.outcome is Outcome.SUCCESS and s.claimed_success
 
 
 def test_permanent_link_loss_aborts_and_stows():
     t_start = _start_time([Attempt("grasp", 8.0)])
     mgr, world, *_ = run([Attempt("idle")], outage=(t_start + 2.0, 1e9))
     s = mgr.summary()
-    assert s["outcome"] == "link_lost" and not s["claimed_success"] and world.paid_out < 0.02
+    assert s.outcome is Outcome.LINK_LOST and not s.claimed_success and world.paid_out < 0.02
 
 
 def test_lost_grasp_message_but_load_shows_target_is_verified():
@@ -404,8 +401,8 @@ def test_lost_grasp_message_but_load_shows_target_is_verified():
     t_start = _start_time([Attempt("grasp", 8.0)])
     mgr, world, *_ = run([Attempt("grasp", 4.0)], outage=(t_start + 3.0, t_start + 40.0))
     s = mgr.summary()
-    assert s["retry_reasons"] == ["link_lost"] and s["outcome"] == "success"
-    assert s["claimed_success"] and world.holding_target and s["attempts"] == 1
+    assert s.retry_reasons == ("link_lost",) and s.outcome is Outcome.SUCCESS
+    assert s.claimed_success and world.holding_target and s.attempts == 1
 
 
 # --- ground phase slack, faults ---------------------------------------------------------------
@@ -425,7 +422,7 @@ def test_deck_falling_away_gets_more_slack():
 
     mgr, *_ = run([Attempt("grasp", 20.0)], on_tick=deck)
     assert state["slack"] == pytest.approx(0.4, abs=0.05)  # the full slack margin restored
-    assert mgr.summary()["outcome"] == "success"
+    assert mgr.summary().outcome is Outcome.SUCCESS
 
 
 def test_overload_stops_the_winch():
@@ -455,50 +452,11 @@ def test_no_winch_readings_is_a_fault():
     assert mgr.outcome is Outcome.WINCH_FAULT and winch.last == 0.0
 
 
-# --- parameters and the load estimate --------------------------------------------------------
+# --- timers, summary, where the drone watches from ------------------------------------------
 
 
-def test_default_winch_sizing_figures():
-    p = DroneMissionParams()
-    assert p.no_load_line_speed_mps == pytest.approx(0.1215, abs=1e-4)
-    assert p.stall_tension_n == pytest.approx(275.0)
-    assert p.design_load_n <= 0.2 * p.stall_tension_n
-    assert p.line_speed_limit_mps == pytest.approx(0.0987, abs=1e-3)
-
-
-def test_params_reject_a_drum_too_large_for_the_servo_and_speeds_over_limit():
-    with pytest.raises(ValidationError, match="drum_radius_m"):
-        DroneMissionParams(drum_radius_m=0.03)
-    with pytest.raises(ValidationError, match="descent_speed_mps"):
-        DroneMissionParams(descent_speed_mps=0.12)
-    with pytest.raises(ValidationError):
-        DroneMissionParams(unknown_field=1)
-
-
-def test_filter_rejects_a_single_spike_and_converges():
-    f = TetherLoadFilter(tau_s=0.3, median_window=5)
-    for k in range(100):
-        value = f.update(k * 0.02, 20.0 + (300.0 if k == 50 else 0.0))
-        assert value == pytest.approx(20.0)
-    for k in range(100, 200):
-        f.update(k * 0.02, 0.0)
-    assert f.value == pytest.approx(0.0, abs=0.1)
-
-
-@settings(max_examples=50, deadline=None)
-@given(st.lists(st.floats(0.0, 100.0), min_size=1, max_size=60))
-def test_filter_stays_within_the_inputs(loads):
-    f = TetherLoadFilter(tau_s=0.3, median_window=5)
-    for k, load in enumerate(loads):
-        value = f.update(k * 0.02, load)
-        assert min(loads) - 1e-9 <= value <= max(loads) + 1e-9
-
-
-def test_levels_and_dwell():
-    levels = LoadLevels.from_hanging(20.0, 0.25, 9.81, 0.5)
-    assert levels.classify(4.0) is LoadState.SLACK
-    assert levels.classify(20.0) is LoadState.HANGING
-    assert levels.classify(25.0) is LoadState.HANGING_WITH_TARGET
+def test_dwell_needs_the_condition_held_continuously():
+    # The manager's phase timers rely on this.
     d = Dwell(0.5)
     assert not d.update(0.0, True) and not d.update(0.4, True) and d.update(0.5, True)
     assert not d.update(0.6, False) and not d.update(1.0, True)
@@ -525,3 +483,27 @@ def test_ground_watch_fraction_zero_stays_over_the_drop_point():
     )
     goals = [g for phase, g in seen if phase == "ground"]
     assert all(g[:2] == pytest.approx(DROP_XY) for g in goals)
+
+
+def test_every_phase_but_the_terminal_ones_has_a_handler():
+    world = FakeWorld(np.random.default_rng(0))
+    mgr = MissionManager(world, world, FakeDetector(world), FakeLinkRobot(world, []), DROP_XY)
+    handlers = mgr._phase_handlers()
+    assert set(handlers) == set(Phase) - set(TERMINAL)
+    assert all(handler.__name__ == f"_on_{phase.value}" for phase, handler in handlers.items())
+
+
+def test_summary_is_typed_and_its_dict_is_plain_report_data():
+    mgr, *_ = run([Attempt("retry", 5.0), Attempt("grasp", 8.0)])
+    s = mgr.summary()
+    assert isinstance(s, MissionSummary)
+    assert s.state is Phase.SUCCEEDED and s.outcome is Outcome.SUCCESS
+    assert s.first_descent_start_t == s.times["descent_start"][0]
+    assert s.robot_mass_est_kg == s.hanging_load_n / GRAVITY_MPS2
+    d = s.to_dict()
+    assert d["state"] == "succeeded" and d["outcome"] == "success"
+    assert d["attempts"] == 2 and d["retries"] == 1
+    assert d["retry_reasons"] == ["retry_request:unstable"]
+    assert d["drop_points"][0] == [0.0, 0.0]
+    assert d["transitions"] == mgr.transitions
+    assert json.loads(json.dumps(d)) == d

@@ -139,6 +139,6 @@ def test_stall_load_matches_the_datasheet_point():
     # 3.9 A stall current -> 5.5 N.m -> 275 N on the 20 mm drum.
     cfg = Mx64WinchConfig()
     units = -round(3.9 / 0.00336)
-    assert mx.current_units_to_load_n(units, cfg) * cfg.drum_radius_m == pytest.approx(
+    assert mx.current_units_to_load_n(units, cfg) * cfg.motor.drum_radius_m == pytest.approx(
         5.5, rel=0.01
     )

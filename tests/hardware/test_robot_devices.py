@@ -14,13 +14,16 @@ from hw_fakes import (
 )
 
 from spibot.config import ConfigError
+from spibot.hardware.hcsr04 import HcSr04Rangefinder
 from spibot.hardware.hiwonder_bus import HiwonderServoBus
 from spibot.hardware.robot_devices import (
     HardwareConfig,
-    build_robot_devices,
+    HardwareRobot,
+    build_hardware_robot,
     build_winch,
     load_hardware_config,
 )
+from spibot.robot.devices import RobotDevices
 
 
 class RecordingGpio:
@@ -58,26 +61,42 @@ def fake_bus_factory(made: dict):
     return factory
 
 
-def test_build_robot_devices_with_fakes():
-    line = FakeServoLine({i: 500 for i in range(1, 13)})
-    gpio = RecordingGpio()
-    made: dict = {}
-    devices = build_robot_devices(
+def _build_with_fakes(gpio, made, line):
+    return build_hardware_robot(
         serial_port=line,
         gpio=gpio,
         smbus_factory=fake_bus_factory(made),
         start_ultrasonic_thread=False,
     )
-    assert isinstance(devices.servo_bus, HiwonderServoBus)
-    assert set(devices.rangefinders) == {"front", "rear"}
+
+
+def test_build_hardware_robot_with_fakes():
+    line = FakeServoLine({i: 500 for i in range(1, 13)})
+    gpio = RecordingGpio()
+    made: dict = {}
+    hardware = _build_with_fakes(gpio, made, line)
+    devices = hardware.devices  # the runtime's RobotDevices, as in simulation
+    assert isinstance(hardware, HardwareRobot) and isinstance(devices, RobotDevices)
+    assert isinstance(devices.servos, HiwonderServoBus)
+    assert all(isinstance(r, HcSr04Rangefinder) for r in devices.ranges)
+    assert [r.name for r in devices.ranges] == ["front", "rear"]  # config order
     assert list(made) == [1]  # ADC and IMU share I2C bus 1
     # Direction pins idle in receive: TX_CON low, RX_CON high.
     assert gpio.levels[13] is False and gpio.levels[7] is True
-    devices.servo_bus.move(np.zeros(12), 0.02)
+    devices.servos.move(np.zeros(12), 0.02)
     assert gpio.levels[13] is False and gpio.levels[7] is True
     assert devices.force.read().adc_counts == round(2.0 / 6.144 * 32768)
     assert devices.imu.read() is not None
-    devices.close()
+    hardware.close()
+    assert gpio.cleaned and line.closed and made[1].closed
+
+
+def test_hardware_robot_closes_as_a_context_manager():
+    line = FakeServoLine({i: 500 for i in range(1, 13)})
+    gpio = RecordingGpio()
+    made: dict = {}
+    with _build_with_fakes(gpio, made, line) as hardware:
+        assert len(hardware.devices.ranges) == 2
     assert gpio.cleaned and line.closed and made[1].closed
 
 

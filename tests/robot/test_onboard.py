@@ -7,8 +7,8 @@ import numpy as np
 from spibot.devices import ForceReading, ImuReading, RangeReading
 from spibot.link.serial_port import SerialRadioPort
 from spibot.logs.mcap_log import read_log
+from spibot.robot.devices import RobotDevices
 from spibot.robot.onboard import run_onboard
-from spibot.robot.runtime import RobotDevices
 
 
 class FakeClock:
@@ -65,6 +65,11 @@ def test_onboard_loop_ticks_at_50_hz_commands_servos_and_logs(tmp_path):
     assert 99 <= stats.ticks <= 101 and stats.overruns == 0
     assert len(servos.moves) == stats.ticks
     assert all(m[0].shape == (12,) for m in servos.moves)
-    topics = [topic for topic, _, _ in read_log(tmp_path / "robot.mcap")]
+    messages = list(read_log(tmp_path / "robot.mcap"))
+    topics = [topic for topic, _, _ in messages]
     assert topics.count("/robot/tick") == stats.ticks
+    assert topics.count("/robot/readings") == stats.ticks
     assert "/link/robot" in topics  # heartbeats and status went out as MAVLink frames
+    # The same link payload as a simulated mission's (spibot.logs.link_topics).
+    frame = next(payload for topic, _, payload in messages if topic == "/link/robot")
+    assert set(frame) == {"direction", "msg_type", "sysid", "compid", "hex"}

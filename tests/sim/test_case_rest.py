@@ -17,7 +17,7 @@ def _case_support_n(world: SimWorld) -> float:
     for i in range(d.ncon):
         c = d.contact[i]
         bodies = (m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2])
-        if world._target_body in bodies:
+        if world.model.body("target").id in bodies:
             mujoco.mj_contactForce(m, d, i, force)
             total += force[0]
     return total
@@ -32,7 +32,7 @@ def test_case_rests_on_its_feet_with_its_weight(scenario, seed):
     world = SimWorld(sample_episode(scenario, seed))
     for _ in range(100):  # 2 s: dropped onto the terrain and settled
         world.step()
-    weight = world.model.body_subtreemass[world._target_body] * 9.81
+    weight = world.model.body_subtreemass[world.model.body("target").id] * 9.81
     assert _case_support_n(world) == pytest.approx(weight, rel=0.3)
 
 
@@ -42,7 +42,7 @@ def test_case_starts_on_a_moving_deck_not_inside_it(seed):
     # deck at rest began up to 6 cm inside the plating (ultrasonic saw a 4 cm case).
     spec = sample_episode("ship_deck", seed)
     world = SimWorld(spec)
-    start_offset = abs(world.deck.pose(0.0)[0][2])
+    start_offset = abs(world.deck.motion.pose(0.0)[0][2])
     lifts = []
     for _ in range(100):
         world.step()

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from spibot.sim.world import DroneSag, WorldParams
+from spibot.sim.drone import DroneSag
+from spibot.sim.params import WorldParams
 
 DT = 0.002
 

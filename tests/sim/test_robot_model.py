@@ -105,7 +105,7 @@ def test_open_box_matches_paper_and_clears_case(model):
 
 def test_every_scene_loads_and_steps_without_warnings():
     rng = np.random.default_rng(0)
-    for name in scene.scenario_names():
+    for name in scene.bench_scene_names():
         model = scene.load_model(name, seed=1)
         data = mujoco.MjData(model)
         scene.place_robot(model, data)

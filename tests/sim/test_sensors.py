@@ -7,13 +7,10 @@ import numpy as np
 import pytest
 
 from spibot.core import fsr_model
-from spibot.sim.sensors import (
-    SimForceSensor,
-    SimImu,
-    SimUltrasonic,
-    UltrasonicParams,
-    make_robot_sensors,
-)
+from spibot.sim.force_sensor import SimForceSensor
+from spibot.sim.imu import SimImu
+from spibot.sim.sensors import make_robot_sensors
+from spibot.sim.ultrasonic import HcSr04ModelParams, SimUltrasonic
 from spibot.world.faults import FaultSpec, SensorFaults
 
 G = 9.80665
@@ -145,7 +142,7 @@ def test_ultrasonic_blind_zone_reports_no_echo():
 
 
 def test_ultrasonic_dropout_rate_matches_configuration():
-    params = UltrasonicParams(dropout_probability=0.1)
+    params = HcSr04ModelParams(dropout_probability=0.1)
     model, data = make_model(z=0.5)
     d = distances(range_readings(model, data, 50.0, params=params, sensors=("front",)), "front")
     frac = sum(x is None for x in d) / len(d)
@@ -361,12 +358,12 @@ def test_make_robot_sensors_is_seeded():
 
 def test_ultrasonic_speed_of_sound_error_and_blind_zone_garbage():
     model, data = make_model(z=1.0)
-    hot = UltrasonicParams(air_temp_c=40.0, assumed_temp_c=20.0, dropout_probability=0.0)
+    hot = HcSr04ModelParams(air_temp_c=40.0, assumed_temp_c=20.0, dropout_probability=0.0)
     d = [x for x in distances(range_readings(model, data, 3.0, params=hot), "front") if x]
     # c(40 C) / c(20 C) = 1.034: the driver's fixed 58 us/cm reads 3.4 % long.
     assert np.median(d) == pytest.approx((1.0 + SITE_Z) * 1.034, abs=0.006)
     model, data = make_model(z=CASE_H + BODY_HALF_H + 0.005, target=True)
-    junk = UltrasonicParams(blind_zone="garbage", dropout_probability=0.0)
+    junk = HcSr04ModelParams(blind_zone="garbage", dropout_probability=0.0)
     d = distances(range_readings(model, data, 2.0, params=junk), "front")
     assert all(x is not None and 0.02 <= x <= 0.06 for x in d)
 

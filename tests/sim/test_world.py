@@ -63,7 +63,7 @@ def test_winch_speed_respects_the_mx64_limit():
     for _ in range(150):
         world.step()
         speeds.append(world.winch.line_speed_mps)
-    limit = 58 / 60 * 2 * np.pi * world.winch.p.drum_radius_m
+    limit = 58 / 60 * 2 * np.pi * world.winch.p.motor.drum_radius_m
     assert max(speeds) <= limit + 1e-9
     assert max(speeds) > 0.9 * limit  # and it does reach it
     world.winch.set_line_speed(-5.0)  # reel in against the hanging robot: slower
@@ -79,7 +79,7 @@ def test_moving_deck_follows_its_model():
     deck = world.model.body("deck").id
     for _ in range(100):
         world.step()
-    pos, rpy = world.deck.pose(world.data.time - world.model.opt.timestep)
+    pos, rpy = world.deck.motion.pose(world.data.time - world.model.opt.timestep)
     assert np.allclose(world.data.xpos[deck], pos, atol=0.01)
     assert world.data.xpos[deck][2] != 0.0
 
@@ -94,8 +94,8 @@ def test_winch_gives_line_past_stall_and_the_drone_ignores_the_cradle_squeeze():
     for _ in range(200):
         world.step()
         tensions.append(world.winch.filtered_load_n)
-        sags.append(world.sag.z)
+        sags.append(world.drone.sag.z)
     assert np.median(tensions[50:]) < stall
     # 10 kg drone, 2 kg robot: the trim must not have absorbed a kN-level cradle squeeze.
-    assert world.sag.trim_n < 2 * 9.81 * 3
-    assert max(abs(z) for z in sags[50:]) < world.sag.max_sag_m
+    assert world.drone.sag.trim_n < 2 * 9.81 * 3
+    assert max(abs(z) for z in sags[50:]) < world.drone.sag.max_sag_m

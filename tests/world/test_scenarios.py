@@ -14,7 +14,7 @@ from spibot.world.scenarios import (
     scenario_names,
     scenario_params,
 )
-from spibot.world.terrain import resting_tilt_rad
+from spibot.world.terrain import TERRAIN_KINDS, TERRAINS, resting_tilt_rad
 
 EXPECTED = {
     "flat",
@@ -43,7 +43,21 @@ def test_each_scenario_names_its_parts(name):
     assert p.name == name
     assert p.perception_preset in ("nominal", "high_noise")
     assert p.link_preset in ("nominal", "lossy")
-    assert p.terrain.kind in ("flat", "grass", "coastal_mats", "pontoon", "ship_deck")
+    assert p.terrain.kind in TERRAIN_KINDS
+    if not name.startswith("ship_deck_ss"):  # those pick their own sea state
+        assert p.deck.sea_state == TERRAINS[p.terrain.kind].motion
+
+
+def test_params_round_trip_through_a_dump_as_campaign_overrides_do():
+    for name in sorted(EXPECTED):
+        p = scenario_params(name)
+        assert ScenarioParams.model_validate(p.model_dump()) == p
+    dumped = scenario_params("grass").model_dump()
+    dumped["terrain"]["grass_bump_rms_m"] = 0.02
+    assert ScenarioParams.model_validate(dumped).terrain.grass_bump_rms_m == 0.02
+    dumped["terrain"]["plank_width_m"] = 0.2  # a pontoon field on grass
+    with pytest.raises(ValueError):
+        ScenarioParams.model_validate(dumped)
 
 
 def test_ship_deck_sea_states():

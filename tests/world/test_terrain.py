@@ -4,14 +4,16 @@ import mujoco
 import numpy as np
 import pytest
 
+from spibot.config import ConfigError
+from spibot.world.deck_motion import SEA_STATES
 from spibot.world.terrain import (
-    CONTACT,
     TERRAIN_KINDS,
+    TERRAINS,
     BumpParams,
-    TerrainParams,
     add_bump,
     make_terrain,
     resting_tilt_rad,
+    terrain_params,
 )
 
 SMALL = {"size_m": (3.0, 3.0)}
@@ -19,27 +21,49 @@ SMALL = {"size_m": (3.0, 3.0)}
 
 @pytest.mark.parametrize("kind", TERRAIN_KINDS)
 def test_every_kind_builds_reproducibly_with_contact_values(kind):
-    a = make_terrain(TerrainParams(kind=kind, **SMALL), 5)
-    b = make_terrain(TerrainParams(kind=kind, **SMALL), 5)
+    a = make_terrain(terrain_params(kind, **SMALL), 5)
+    b = make_terrain(terrain_params(kind, **SMALL), 5)
     np.testing.assert_array_equal(a.heights, b.heights)
     assert a.heights.shape == (301, 301)
     assert a.half_x == pytest.approx(1.5)
     assert abs(float(a.height_at(0.0, 0.0))) < 0.05  # work area at z ~ 0
     data = a.mujoco_data()
     assert data.min() == 0.0 and data.max() <= 1.0
-    c = CONTACT[kind]
+    c = TERRAINS[kind].contact
     assert c.solref[0] >= 0.004  # >= 2 x the 2 ms timestep, MuJoCo stability rule
     assert 0.0 < c.solimp[0] <= c.solimp[1] < 1.0
 
 
 def test_contact_choices_grass_soft_and_grippy_ship_deck_non_skid():
-    assert CONTACT["grass"].friction[0] == max(c.friction[0] for c in CONTACT.values())
-    assert CONTACT["grass"].solref[0] == max(c.solref[0] for c in CONTACT.values())
-    assert 0.6 <= CONTACT["ship_deck"].friction[0] <= 0.8
+    contacts = [t.contact for t in TERRAINS.values()]
+    assert TERRAINS["grass"].contact.friction[0] == max(c.friction[0] for c in contacts)
+    assert TERRAINS["grass"].contact.solref[0] == max(c.solref[0] for c in contacts)
+    assert 0.6 <= TERRAINS["ship_deck"].contact.friction[0] <= 0.8
+
+
+@pytest.mark.parametrize("kind", TERRAIN_KINDS)
+def test_every_kind_declares_colour_and_motion(kind):
+    terrain = TERRAINS[kind]
+    assert terrain.params().kind == kind
+    rgba = [float(v) for v in terrain.colour_rgba.split()]
+    assert len(rgba) == 4 and all(0.0 <= v <= 1.0 for v in rgba)
+    assert terrain.motion in SEA_STATES
+
+
+def test_moving_kinds_are_the_water_borne_ones():
+    moving = {k for k, t in TERRAINS.items() if t.motion != "SS0"}
+    assert moving == {"pontoon", "ship_deck"}
+
+
+def test_unknown_kind_and_foreign_fields_are_rejected():
+    with pytest.raises(ConfigError, match="grass"):
+        terrain_params("moon")
+    with pytest.raises(ValueError):
+        terrain_params("grass", mat_size_m=(1.0, 1.0))  # a coastal_mats field
 
 
 def test_grid_convention_matches_mujoco():
-    hf = make_terrain(TerrainParams(kind="grass", size_m=(1.0, 0.6), cell_m=0.02), 1)
+    hf = make_terrain(terrain_params("grass", size_m=(1.0, 0.6), cell_m=0.02), 1)
     rx, ry, rz, base = hf.mujoco_size()
     xml = f"""<mujoco><asset><hfield name="h" nrow="{hf.nrow}" ncol="{hf.ncol}"
       size="{rx} {ry} {rz} {base}"/></asset><worldbody>
@@ -59,13 +83,13 @@ def test_grid_convention_matches_mujoco():
 
 
 def test_flat_is_flat():
-    hf = make_terrain(TerrainParams(kind="flat", **SMALL), 0)
+    hf = make_terrain(terrain_params("flat", **SMALL), 0)
     assert np.all(hf.heights == 0.0)
     assert resting_tilt_rad(hf, 0.3, -0.2, 1.0) == 0.0
 
 
 def test_grass_bumps_are_centimetres_at_decimetre_wavelengths():
-    p = TerrainParams(kind="grass", grass_undulation_rms_m=0.0, **SMALL)
+    p = terrain_params("grass", grass_undulation_rms_m=0.0, **SMALL)
     h = make_terrain(p, 2).heights
     assert h.std() == pytest.approx(p.grass_bump_rms_m, rel=0.05)
     assert 0.01 <= np.percentile(np.abs(h), 99.5) <= 0.035  # bumps of 1-3 cm
@@ -79,7 +103,7 @@ def test_grass_bumps_are_centimetres_at_decimetre_wavelengths():
 
 
 def test_coastal_mats_have_raised_edges_gaps_and_small_tilts():
-    p = TerrainParams(kind="coastal_mats", size_m=(4.0, 4.0))
+    p = terrain_params("coastal_mats", size_m=(4.0, 4.0))
     hf = make_terrain(p, 3)
     labels = hf.labels
     sand_fraction = np.mean(labels == 0)
@@ -99,7 +123,7 @@ def test_coastal_mats_have_raised_edges_gaps_and_small_tilts():
 
 
 def test_pontoon_has_seams_at_plank_pitch():
-    p = TerrainParams(kind="pontoon", plank_height_std_m=0.0, **SMALL)
+    p = terrain_params("pontoon", plank_height_std_m=0.0, **SMALL)
     column = make_terrain(p, 1).heights[:, 150]
     seams = np.flatnonzero(column < column.max() - p.seam_depth_m / 2)
     spacing = np.diff(seams) * p.cell_m
@@ -108,13 +132,13 @@ def test_pontoon_has_seams_at_plank_pitch():
 
 
 def test_ship_deck_camber_and_dents_are_small():
-    hf = make_terrain(TerrainParams(kind="ship_deck", **SMALL), 1)
+    hf = make_terrain(terrain_params("ship_deck", **SMALL), 1)
     assert np.ptp(hf.heights) < 0.04
     assert np.rad2deg(resting_tilt_rad(hf, 0.5, 0.5, 0.3)) < 2.0
 
 
 def test_bump_under_landing_point_tilts_robot_beyond_threshold():
-    hf = make_terrain(TerrainParams(kind="grass", **SMALL), 4)
+    hf = make_terrain(terrain_params("grass", **SMALL), 4)
     bump = BumpParams()
     landing = (0.8, -0.2)
     rocky = add_bump(hf, landing[0] + bump.offset_m, landing[1], bump)
@@ -131,6 +155,6 @@ def test_bump_under_landing_point_tilts_robot_beyond_threshold():
 
 
 def test_height_at_is_exact_on_nodes():
-    hf = make_terrain(TerrainParams(kind="grass", **SMALL), 6)
+    hf = make_terrain(terrain_params("grass", **SMALL), 6)
     xs, ys = hf.coords()
     assert float(hf.height_at(xs[37], ys[120])) == pytest.approx(hf.heights[120, 37])

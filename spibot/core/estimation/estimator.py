@@ -116,6 +116,7 @@ class MissionStateEstimator:
         self.contact_source = "none"
         self._t_not_slack: float | None = None
         self._unstable_latched = False
+        self.grasp_failed = False  # this attempt's grasp failed: part of s_u until the next start
         self._lift_expected = False
         self._v = 0.0
         self._omega = 0.0
@@ -182,6 +183,11 @@ class MissionStateEstimator:
         self._note(t)
         self.fallback.legs_stalled = bool(legs_stalled_on_target)
 
+    def on_grasp_failed(self, t: float) -> None:
+        """The grasp check failed: a retry is needed (s_u) until the next StartMission."""
+        self._note(t)
+        self.grasp_failed = True
+
     def on_event(self, event: object, t: float) -> None:
         """StartMission / RetryRequest / AbortMission / GraspConfirmed or a MissionEvent."""
         self._note(t)
@@ -190,6 +196,7 @@ class MissionStateEstimator:
         if ev == MissionEvent.START:
             self.mission_started = True
             self._unstable_latched = False
+            self.grasp_failed = False
             self._lift_expected = False
             self.attempt += 1
         elif ev in (MissionEvent.RETRY, MissionEvent.ABORT, MissionEvent.LIFT_OFF):
@@ -271,6 +278,8 @@ class MissionStateEstimator:
             unstable = self.mission_started and (self._unstable_latched or unstable_now)
         else:
             unstable = self.mission_started and unstable_now
+        # s_u = "a retry is needed" (paper): the tilt rule OR a failed grasp.
+        unstable = unstable or (self.mission_started and self.grasp_failed)
         return MissionState(
             mission_started=self.mission_started,
             landed=self.mission_started and self.ground_contact,

@@ -24,10 +24,19 @@ from spibot.core.angles import wrap_angle
 
 
 class PoseLike(Protocol):
-    t_capture: float
-    x_m: float
-    y_m: float
-    yaw_rad: float
+    """A TargetPose or TargetObservation (frozen dataclasses: read-only members)."""
+
+    @property
+    def t_capture(self) -> float: ...
+
+    @property
+    def x_m(self) -> float: ...
+
+    @property
+    def y_m(self) -> float: ...
+
+    @property
+    def yaw_rad(self) -> float: ...
 
 
 class TrackerParams(BaseModel):

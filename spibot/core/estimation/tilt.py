@@ -10,6 +10,8 @@ rolling deck (up to ~10 deg, 4-10 s periods at sea state 4): the tilt must excee
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -20,7 +22,7 @@ from spibot.devices import ImuReading
 Vec3 = tuple[float, float, float]
 
 
-def _vec(v) -> Vec3:
+def _vec(v: Sequence[float]) -> Vec3:
     x, y, z = v
     return float(x), float(y), float(z)
 
@@ -144,8 +146,13 @@ class TiltEstimator:
             weight = max(0.0, 1.0 - gate) if gate < 1.0 else 0.0
             err = _scale(_cross(_div(a, an), self._up), weight)
         ki, kp = self.p.ki, self.p.kp
-        self._bias = tuple(b - ki * e * dt for b, e in zip(self._bias, err, strict=True))
-        w_c = tuple(wk - b + kp * e for wk, b, e in zip(w, self._bias, err, strict=True))
+        # cast: tuple() of a generator is typed tuple[float, ...]; these have 3 entries.
+        self._bias = cast(
+            Vec3, tuple(b - ki * e * dt for b, e in zip(self._bias, err, strict=True))
+        )
+        w_c = cast(
+            Vec3, tuple(wk - b + kp * e for wk, b, e in zip(w, self._bias, err, strict=True))
+        )
         # v_dot = v x w for a vector fixed in the world seen from the rotating body; one
         # exact rotation step keeps |up| = 1.
         rate = _norm(w_c)
@@ -157,9 +164,12 @@ class TiltEstimator:
             c, s = math.cos(-theta), math.sin(-theta)
             along = _dot(axis, v)
             axv = _cross(axis, v)
-            v = tuple(
-                vk * c + xk * s + ak * along * (1 - c)
-                for vk, xk, ak in zip(v, axv, axis, strict=True)
+            v = cast(
+                Vec3,
+                tuple(
+                    vk * c + xk * s + ak * along * (1 - c)
+                    for vk, xk, ak in zip(v, axv, axis, strict=True)
+                ),
             )
             self._up = _div(v, _norm(v))
         self._rule(i.t)
@@ -192,7 +202,7 @@ class TiltEstimator:
 
     def yaw_rate_world(self, gyro_radps: tuple[float, float, float]) -> float:
         """Bias-corrected rate about the world vertical (for heading integration)."""
-        w = tuple(g - b for g, b in zip(_vec(gyro_radps), self._bias, strict=True))
+        w = cast(Vec3, tuple(g - b for g, b in zip(_vec(gyro_radps), self._bias, strict=True)))
         return _dot(w, self._up)
 
     def status(self, t: float) -> dict:

@@ -57,7 +57,9 @@ class _Context:
     __slots__ = ("state", "s_a", "s_d", "action")
 
     def __init__(self) -> None:
-        self.state: MissionState | None = None
+        # Overwritten by decide() before the tree is ticked; a neutral 'no mission' state
+        # instead of None keeps the guards' type simple.
+        self.state = MissionState(False, False, 0.0, 0.0, False, False)
         self.s_a = 0.0
         self.s_d = 0.0
         self.action = Action.IDLE

@@ -256,3 +256,17 @@ def test_any_input_sequence_gives_a_valid_state(steps):
         assert s.distance_m >= 0.0 and math.isfinite(s.distance_m)
         assert not (s.landed and not s.mission_started)
     json.dumps(est.status(t))
+
+
+def test_failed_grasp_is_unstable_until_the_next_start():
+    # s_u = tilt OR a failed grasp, owned by the estimator (the runtime only reports the failure).
+    est = MissionStateEstimator()
+    assert not est.state(0.0).unstable
+    est.on_grasp_failed(0.5)
+    assert not est.state(0.6).unstable  # no mission running: nothing to retry
+    est.on_event(StartMission(1), 1.0)
+    assert not est.state(1.1).unstable
+    est.on_grasp_failed(2.0)
+    assert est.state(2.1).unstable
+    est.on_event(StartMission(2), 3.0)
+    assert not est.state(3.1).unstable  # a new attempt starts clean

@@ -1,0 +1,104 @@
+"""The mission rig: one MuJoCo world and the two programs (robot, drone) wired to it.
+
+The robot runtime and the drone's mission manager are the code that would run on the Jetson
+and on the companion computer; here they see the world through the device protocols and talk
+over a simulated SiK radio that carries real MAVLink 2 frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from spibot.core.planners import make_planner
+from spibot.drone.mission_manager import MissionManager
+from spibot.experiments.mission.config import MissionConfig
+from spibot.link.endpoint import LinkEndpoint
+from spibot.link.sik_channel import SikChannel
+from spibot.robot.devices import RobotDevices
+from spibot.robot.runtime import RobotRuntime, TickRecord
+from spibot.sim.world import SimWorld
+from spibot.world.scenarios import EpisodeSpec
+
+# The drone's camera sees the case from above: its estimate of the target's world position is
+# off by a few cm, drawn once per mission (the perception model's ground error).
+TARGET_GUESS_SIGMA_M = 0.03
+
+
+@dataclass(frozen=True)
+class RigTick:
+    """One control tick of the whole rig: the time, the robot's record, the drone's phase."""
+
+    t: float
+    record: TickRecord
+    drone_phase: str
+
+
+@dataclass
+class MissionRig:
+    """A world, the radio between the programs, the robot runtime and the drone manager."""
+
+    world: SimWorld
+    channel: SikChannel
+    robot_link: LinkEndpoint
+    drone_link: LinkEndpoint
+    robot: RobotRuntime
+    drone: MissionManager
+
+    def advance(self) -> RigTick:
+        """Physics one control tick, then the radio, the robot and the drone, in that order.
+
+        Raises SimulationDiverged (from the world) when MuJoCo had to reset.
+        """
+        t = self.world.step()
+        self.channel.advance(t)
+        record = self.robot.tick(t)
+        phase = self.drone.step(t)
+        return RigTick(t, record, phase)
+
+    def links(self) -> tuple[tuple[str, LinkEndpoint], ...]:
+        """Both link endpoints, by the name their MCAP topic uses."""
+        return (("robot", self.robot_link), ("drone", self.drone_link))
+
+    def link_stats(self) -> dict:
+        """Counters of the radio channel and of both endpoints (for the report)."""
+        return {
+            "channel": self.channel.stats,
+            "robot_endpoint": self.robot_link.stats,
+            "drone_endpoint": self.drone_link.stats,
+        }
+
+
+def build_rig(spec: EpisodeSpec, config: MissionConfig, planner: str) -> MissionRig:
+    """Assemble the world of `spec` and both programs configured by `config`."""
+    world = SimWorld(spec, config.world)
+    channel = SikChannel(config.link, spec.seeds.link)
+    robot_link = LinkEndpoint(channel.robot_port, "robot")
+    drone_link = LinkEndpoint(channel.drone_port, "drone")
+    devices = RobotDevices(
+        servos=world.servos,
+        ranges=world.rangefinders,
+        force=world.sensors.force,
+        imu=world.sensors.imu,
+    )
+    robot = RobotRuntime(
+        devices, robot_link, make_planner(planner, config.selection), config.runtime
+    )
+    rng = np.random.default_rng(spec.seeds.perception + 1)
+    target_guess = (
+        spec.target.x + rng.normal(0, TARGET_GUESS_SIGMA_M),
+        spec.target.y + rng.normal(0, TARGET_GUESS_SIGMA_M),
+    )
+    landing = spec.landings[0]
+    drone = MissionManager(
+        world.winch,
+        world.flight,
+        world.detector,
+        drone_link,
+        (landing.x, landing.y),
+        config.drone,
+        target_world_xy=lambda t: target_guess,
+        target_xy_hint=target_guess,
+    )
+    return MissionRig(world, channel, robot_link, drone_link, robot, drone)

@@ -1,0 +1,96 @@
+"""`run_mission`: build the rig, run the loop until the drone is done, judge, report."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from spibot.experiments.mission.config import MissionConfig
+from spibot.experiments.mission.hooks import MissionHooks
+from spibot.experiments.mission.judge import SuccessJudge
+from spibot.experiments.mission.mission_log import MissionLog
+from spibot.experiments.mission.recorder import MissionRecorder
+from spibot.experiments.mission.report import MissionReport, build_report
+from spibot.experiments.mission.rig import MissionRig, build_rig
+from spibot.robot.runtime import TickRecord
+from spibot.sim.world import SimulationDiverged, SimWorld
+from spibot.world.scenarios import EpisodeSpec, sample_episode
+
+
+@dataclass
+class MissionResult:
+    """The report dict (report.json), the world at the end, and the typed report beside it."""
+
+    report: dict
+    world: SimWorld | None = None
+    frames: list = field(default_factory=list)
+    mission_report: MissionReport | None = None
+
+
+def _fly(
+    rig: MissionRig,
+    recorder: MissionRecorder,
+    log: MissionLog,
+    hooks: MissionHooks,
+    max_sim_time_s: float,
+) -> tuple[float, str | None]:
+    """Tick the rig until the drone is done or time is up: (end time, divergence or None)."""
+    t = 0.0
+    while t < max_sim_time_s:
+        try:
+            tick = rig.advance()
+        except SimulationDiverged as error:
+            log.sim_diverged(t, str(error))
+            return t, str(error)
+        t = tick.t
+        label = recorder.on_tick(t, tick.record, rig.robot.attempt)
+        truth = recorder.sample(t, tick.record, rig.world)
+        log.tick(rig, tick, truth)
+        hooks.after_tick(t, label, rig.world, tick.record)
+        if rig.drone.done:
+            break
+    return t, None
+
+
+def run_mission(
+    scenario: str,
+    seed: int,
+    planner: str = "affordance",
+    config: MissionConfig | None = None,
+    log_path: Path | None = None,
+    on_tick: Callable[[float, str], None] | None = None,
+    frame_callback: Callable[[SimWorld], None] | None = None,
+    frame_period_s: float = 0.1,
+    spec: EpisodeSpec | None = None,
+    on_step: Callable[[SimWorld, TickRecord], None] | None = None,
+) -> MissionResult:
+    """Run one mission; returns the report dict (see docs/mission.md for its keys)."""
+    cfg = config or MissionConfig()
+    spec = spec or sample_episode(scenario, seed)
+    wall0 = time.perf_counter()
+    rig = build_rig(spec, cfg, planner)
+    recorder = MissionRecorder(cfg.trajectory_rate_hz)
+    hooks = MissionHooks(on_tick, frame_callback, frame_period_s, on_step)
+    judge = SuccessJudge(cfg.success_lift_m, cfg.success_hold_s, cfg.reeled_in_m)
+    log = MissionLog(log_path)
+    try:
+        log.mission_start(spec, planner)
+        t_end, diverged = _fly(rig, recorder, log, hooks, cfg.max_sim_time_s)
+        summary = rig.drone.summary()  # nothing changes it while the judge watches
+        verdict = judge.judge(rig.world, summary.outcome, diverged)
+        report = build_report(
+            spec=spec,
+            planner=planner,
+            rig=rig,
+            recorder=recorder,
+            verdict=verdict,
+            drone=summary,
+            t_end=t_end,
+            wall_time_s=round(time.perf_counter() - wall0, 3),
+        )
+        log.mission_end(t_end, verdict.success, report.claimed_success)
+        return MissionResult(report=report.to_dict(), world=rig.world, mission_report=report)
+    finally:
+        log.close()
