@@ -223,14 +223,27 @@ def robot(
     seconds: Annotated[
         float | None, typer.Option(help="Stop after this long (default: run until Ctrl-C).")
     ] = None,
+    link_key: Annotated[
+        Path | None,
+        typer.Option(
+            "--link-key",
+            help="The 32-byte MAVLink signing key shared with the drone (spibot keygen); its "
+            ".state file beside it keeps the signing timestamps across boots. Required.",
+        ),
+    ] = None,
 ) -> None:
     """Run the onboard robot loop on the real SPIBOT (Jetson): hardware devices, SiK radio."""
+    from spibot.link.keys import KeyFileError
     from spibot.robot.onboard import run_onboard_hardware
 
     _check_planner(planner)
+    if link_key is None:
+        _fail("--link-key FILE is required: the link is signed (make one with spibot keygen)")
     try:
-        stats = run_onboard_hardware(hardware_config, radio, planner, log_dir, seconds)
-    except ConfigError as error:
+        stats = run_onboard_hardware(
+            hardware_config, radio, planner, log_dir, seconds, key_path=link_key
+        )
+    except (ConfigError, KeyFileError) as error:
         _fail(str(error))
     except (OSError, ImportError) as error:
         _fail(f"cannot open the robot's devices: {error}")

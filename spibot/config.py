@@ -1,12 +1,50 @@
-"""Load validated parameter models from YAML, with errors that name the field and the reason."""
+"""Parameter models and loading them from YAML, with errors that name the field and the reason.
+
+Every parameter model derives from `ParamsModel`: unknown fields are refused, numbers must be
+finite (no `.inf` / `.nan` from YAML), and a boolean is never taken for a number (pydantic
+would read `hysteresis: true` as 1.0). Bounds that make a value physical sit on each field.
+"""
 
 from __future__ import annotations
 
+import types
+import typing
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar, Union
 
 import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+
+
+def _admits_bool(annotation: object) -> bool:
+    if annotation is bool or annotation is Any or annotation is object:
+        return True
+    if typing.get_origin(annotation) in (Union, types.UnionType):
+        return any(_admits_bool(arg) for arg in typing.get_args(annotation))
+    if typing.get_origin(annotation) is typing.Literal:
+        return any(isinstance(arg, bool) for arg in typing.get_args(annotation))
+    return False
+
+
+class ParamsModel(BaseModel):
+    """Base of every parameter model: strict about unknown fields, non-finite numbers, booleans."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_boolean_for_a_number(cls, data: object) -> object:
+        if isinstance(data, dict):
+            for name, value in data.items():
+                field = cls.model_fields.get(name) if isinstance(name, str) else None
+                if (
+                    isinstance(value, bool)
+                    and field is not None
+                    and not _admits_bool(field.annotation)
+                ):
+                    raise ValueError(f"{name}: expected a number or text, not {value}")
+        return data
+
 
 ModelT = TypeVar("ModelT", bound=BaseModel)
 
@@ -36,9 +74,11 @@ def load_model(model: type[ModelT], path: str | Path | None) -> ModelT:
         return model()
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise ConfigError(f"cannot read config file {path}: {error.strerror}") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"config file {path} is not UTF-8 text: {error.reason}") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as error:

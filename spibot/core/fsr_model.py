@@ -18,8 +18,9 @@ from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
 
 # FSR402 datasheet / Interlink integration guide: (force N, resistance Ohm).
@@ -41,7 +42,7 @@ def fit_power_law(
     return float(math.exp(log_k)), float(b)
 
 
-class ForceSensorParams(BaseModel):
+class ForceSensorParams(ParamsModel):
     """FSR402 on the tether platelet, read through a divider by an ADS1115."""
 
     model_config = ConfigDict(extra="forbid")

@@ -17,8 +17,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
+from spibot.config import ParamsModel
 from spibot.core import leg_geometry as geo
 from spibot.core.constants import CONTROL_PERIOD_S
 
@@ -28,7 +29,7 @@ SERVO_MAX_SPEED_RADPS = np.deg2rad(60.0) / 0.18  # HX-35H no-load, reference/har
 LIFT_FULL_AT_STRIDE = 0.5  # swing lift reaches full height at half of the full stride
 
 
-class GaitParams(BaseModel):
+class GaitParams(ParamsModel):
     """Tripod-gait parameters; defaults from reference/hardware.md's walking-speed estimates."""
 
     model_config = ConfigDict(extra="forbid")

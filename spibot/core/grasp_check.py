@@ -13,12 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core import leg_geometry as geo
 
 
-class GraspCheckParams(BaseModel):
+class GraspCheckParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     stall_threshold_rad: float = Field(

@@ -17,8 +17,9 @@ from __future__ import annotations
 from enum import StrEnum
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core import leg_geometry as geo
 from spibot.core.gait import SERVO_MAX_SPEED_RADPS
 
@@ -32,7 +33,7 @@ class Posture(StrEnum):
     STOWED = "stowed"
 
 
-class PostureParams(BaseModel):
+class PostureParams(ParamsModel):
     """Lift angle of every leg in each posture, rad."""
 
     model_config = ConfigDict(extra="forbid")

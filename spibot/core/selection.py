@@ -16,8 +16,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
+from spibot.config import ParamsModel
 from spibot.core.actions import SELECTABLE_ACTIONS, Action
 from spibot.core.mission_state import MissionState
 
@@ -69,7 +70,7 @@ DEFAULT_LP_MARGIN = 0.0265
 DEFAULT_TILT_THRESHOLD_RAD = math.radians(25.0)
 
 
-class SelectionParams(BaseModel):
+class SelectionParams(ParamsModel):
     """Parameters of the affordance x goal-proximity rule (none of them given by the paper)."""
 
     model_config = ConfigDict(extra="forbid")

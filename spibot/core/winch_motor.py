@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import math
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from spibot.config import ParamsModel
 
 
-class WinchMotorSpec(BaseModel):
+class WinchMotorSpec(ParamsModel):
     """MX-64AR at 11.1 V driving a drum of `drum_radius_m`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -6,13 +6,14 @@ Defaults trace to ../shared/reference/*.md (HW = hardware.md, LINK = link.md) or
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
+from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
 from spibot.core.winch_motor import WinchMotorSpec
 
 
-class DroneMissionParams(BaseModel):
+class DroneMissionParams(ParamsModel):
     """Everything the drone's mission manager is tuned by (YAML section `drone`)."""
 
     model_config = ConfigDict(extra="forbid")

@@ -35,9 +35,9 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import ConfigDict, Field, ValidationError, model_validator
 
-from spibot.config import ConfigError, format_validation_error, load_model
+from spibot.config import ConfigError, ParamsModel, format_validation_error, load_model
 from spibot.core.planners import PLANNER_NAMES
 from spibot.experiments import stats
 from spibot.experiments.mission import MissionConfig
@@ -77,7 +77,7 @@ def _inner_error(error: ValidationError, prefix: str) -> str:
     return "; ".join(parts)
 
 
-class SuiteEntry(BaseModel):
+class SuiteEntry(ParamsModel):
     """One condition of a suite."""
 
     model_config = ConfigDict(extra="forbid")
@@ -133,7 +133,7 @@ class SuiteEntry(BaseModel):
         return {} if self.perception is None else self.perception.model_dump(exclude_unset=True)
 
 
-class Suite(BaseModel):
+class Suite(ParamsModel):
     """A named list of weighted conditions."""
 
     model_config = ConfigDict(extra="forbid")

@@ -20,8 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
+from spibot.config import ParamsModel
 from spibot.devices import ForceReading
 
 REG_CONVERSION = 0x00
@@ -57,7 +58,7 @@ Mux = Literal["ain0_ain1", "ain0_ain3", "ain1_ain3", "ain2_ain3", "ain0", "ain1"
 DataRate = Literal[8, 16, 32, 64, 128, 250, 475, 860]
 
 
-class Ads1115Config(BaseModel):
+class Ads1115Config(ParamsModel):
     """I2C address and ADC settings of the FSR channel."""
 
     model_config = ConfigDict(extra="forbid")

@@ -19,8 +19,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.devices import RangeReading
 
 
@@ -71,7 +72,7 @@ class JetsonGpio:
             self._pins = []
 
 
-class SensorPins(BaseModel):
+class SensorPins(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     trigger_pin: int = Field(description="Output to Trig (3.3 V is enough for the module).")
@@ -86,7 +87,7 @@ def _default_sensors() -> dict[str, SensorPins]:
     }
 
 
-class HcSr04Config(BaseModel):
+class HcSr04Config(ParamsModel):
     """Pins and timing of the ultrasonic sensors."""
 
     model_config = ConfigDict(extra="forbid")

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 from typing import Literal, Protocol
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
+from spibot.config import ParamsModel
 from spibot.core.leg_geometry import JOINT_NAMES
 from spibot.hardware import hiwonder_protocol as hp
 
@@ -46,7 +47,7 @@ class SerialPortLike(Protocol):
     def close(self) -> None: ...
 
 
-class JointServoConfig(BaseModel):
+class JointServoConfig(ParamsModel):
     """How one joint maps onto its servo: units = 500 + offset + direction * (q - zero) / 0.24deg."""
 
     model_config = ConfigDict(extra="forbid")
@@ -79,7 +80,7 @@ def _default_joints() -> dict[str, JointServoConfig]:
     return {name: JointServoConfig(servo_id=i + 1) for i, name in enumerate(JOINT_NAMES)}
 
 
-class HiwonderBusConfig(BaseModel):
+class HiwonderBusConfig(ParamsModel):
     """Serial line and per-joint servo mapping of the leg bus."""
 
     model_config = ConfigDict(extra="forbid")

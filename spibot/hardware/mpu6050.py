@@ -20,8 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
+from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
 from spibot.devices import ImuReading
 
@@ -57,7 +58,7 @@ _AXES = {
 }
 
 
-class Mpu6050Config(BaseModel):
+class Mpu6050Config(ParamsModel):
     """I2C address, ranges, filter and mounting of the IMU."""
 
     model_config = ConfigDict(extra="forbid")

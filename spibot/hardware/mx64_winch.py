@@ -29,8 +29,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.winch_motor import WinchMotorSpec
 from spibot.devices import WinchReading
 
@@ -67,7 +68,7 @@ class WinchError(RuntimeError):
     """The servo did not accept the start-up sequence (wrong port, ID, baud or model)."""
 
 
-class Mx64WinchConfig(BaseModel):
+class Mx64WinchConfig(ParamsModel):
     """Winch servo, drum and line limits."""
 
     model_config = ConfigDict(extra="forbid")

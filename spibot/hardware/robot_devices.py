@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
-from spibot.config import load_model
+from spibot.config import ParamsModel, load_model
 from spibot.hardware.ads1115_fsr import Ads1115Config, Ads1115Fsr
 from spibot.hardware.hcsr04 import GpioBackend, HcSr04Array, HcSr04Config, JetsonGpio
 from spibot.hardware.hiwonder_bus import JOINT_NAMES, HiwonderBusConfig, HiwonderServoBus
@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 
-class ServoDirectionPins(BaseModel):
+class ServoDirectionPins(ParamsModel):
     """Two GPIOs switching the half-duplex transceiver of the servo line (HW)."""
 
     model_config = ConfigDict(extra="forbid")
@@ -51,7 +51,7 @@ class ServoDirectionPins(BaseModel):
     active_high: bool = Field(True, description="Enable level of both lines (Hiwonder: high).")
 
 
-class HardwareConfig(BaseModel):
+class HardwareConfig(ParamsModel):
     """Everything the drivers need to find the real parts."""
 
     model_config = ConfigDict(extra="forbid")

@@ -1,43 +1,56 @@
-"""A MAVLink 2 endpoint over a RadioPort: app messages out and in, heartbeat, reliable commands.
+"""A MAVLink 2 endpoint over a RadioPort: signed app messages out and in, heartbeat, commands.
 
-Clock-free: every call takes the caller's time t (s). Per loop iteration call poll(t) (read,
-parse, ack, dedupe) and tick(t) (heartbeat, command retransmission).
+Per loop iteration call poll(t) (read, parse, check, ack, dedupe) and tick(t) (heartbeat,
+command retransmission, state persistence); t is the caller's loop time (s). Signing
+timestamps come from a separate clock source (Unix seconds: `signing.wall_clock` on hardware,
+`signing.sim_clock(...)` in simulation).
 
+- Signing is on: a key (`spibot.link.keys`) is required unless `insecure=True` (tests of the
+  unsigned behaviour only). Outgoing frames are signed on this role's link id (robot -> drone
+  1, drone -> robot 2) with ts = max(ts + 1, now), starting above the persisted last one.
+- Every received frame is either accepted or dropped with one reason, counted as
+  `rejected_<reason>` (unsigned, bad_signature, replay, v1, other; see
+  `spibot.link.screening`), and recorded with its verdict for the caller to drain.
 - Commands (StartMission, AbortMission, RetryRequest, GraspConfirmed) go as COMMAND_LONG and
-  are retransmitted with `confirmation` + 1 until a COMMAND_ACK naming them (command and
-  sequence number in result_param2) arrives or the retry limit is reached; the receiver acks
-  every copy and delivers each (command, sequence) once. ACCEPTED means "received and handed
-  to the application", not "done".
+  are retransmitted until acked (`spibot.link.reliable`); ACCEPTED means "received and handed
+  to the application", not "done". They carry mission id and attempt for the application to
+  check; the endpoint does not judge them.
 - Streams (TargetPose, RobotStatus) are fire-and-forget; the newest one wins at the app.
-- Malformed input is counted and dropped, never raised: bad CRC, bad data, bad signature,
-  MAVLink 1 frames (rejected: no authentication, downgrade risk), unknown ids, foreign
-  senders, messages in the wrong direction, invalid content.
-- Optional MAVLink 2 signing (secret key passed to the constructor, never stored in params or
-  logs). The receiver verifies the hash BEFORE recording a stream timestamp (pymavlink records
-  it first, so one forged future-stamped frame would block the genuine stream); only
-  RADIO_STATUS (injected by the SiK radio itself) may pass unsigned; outgoing timestamps are
-  max(ts + 1, now).
+- Bounded memory whatever arrives: frame records and texts in bounded buffers, the rest
+  counters.
 """
 
 from __future__ import annotations
 
-import hashlib
-from collections import deque
-from dataclasses import dataclass
+import logging
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 from pymavlink.dialects.v20 import common as mavlink2
 
+from spibot.config import ParamsModel
 from spibot.core.messages import AbortMission, AppMessage
 from spibot.devices import RadioPort
-from spibot.link import codec
+from spibot.link import codec, screening
+from spibot.link.addresses import IDENTITIES, RADIO_STATUS_MSG_ID, peer_of
+from spibot.link.frames import REJECTION_REASONS, FrameLog, FrameRecord, Reason, TextLog
+from spibot.link.keys import LinkKey
+from spibot.link.reliable import AckOutcome, CommandDeduper, CommandSender
+from spibot.link.replay import ReplayGuard
+from spibot.link.signing import (
+    LINK_IDS,
+    Clock,
+    HardenedMAVLink,
+    signing_timestamp,
+    wall_clock,
+)
 
-SIGNING_EPOCH_UNIX_S = 1420070400  # MAVLink signing timestamps count from 2015-01-01 UTC
-SIK_SOURCE = (ord("3"), mavlink2.MAV_COMP_ID_TELEMETRY_RADIO)  # SiK's RADIO_STATUS sender
+__all__ = ["COUNTERS", "EndpointParams", "FrameRecord", "LinkEndpoint"]
+
+log = logging.getLogger(__name__)
 
 
-class EndpointParams(BaseModel):
+class EndpointParams(ParamsModel):
     """Timing and limits of a LinkEndpoint."""
 
     model_config = ConfigDict(extra="forbid")
@@ -60,56 +73,50 @@ class EndpointParams(BaseModel):
     frame_log_max: int = Field(
         20000, ge=0, description="raw frames kept for the caller to drain (bounded memory)"
     )
-    signing_clock_offset_s: float = Field(
-        1735689600.0,
-        description="Unix time at t = 0 for signing timestamps (2025-01-01; on hardware pass "
-        "Unix time as t and set 0)",
+    text_log_max: int = Field(
+        256, ge=0, description="received STATUSTEXT events kept for drain_texts (ring buffer)"
     )
-    signing_link_id: int = Field(0, ge=0, le=255, description="MAVLink signing link id")
+    signing_persist_period_s: float = Field(
+        10.0,
+        gt=0,
+        le=60.0,
+        description="signing state saved at least this often (MAVLink spec: once a minute)",
+    )
 
 
-@dataclass(frozen=True)
-class FrameRecord:
-    """One raw frame sent or received (for the mission log)."""
-
-    t: float
-    direction: Literal["tx", "rx"]
-    msg_type: str
-    sysid: int
-    compid: int
-    data: bytes
-
-
-@dataclass
-class _Pending:
-    msg: AppMessage
-    command: int
-    seq: int
-    first_sent_t: float
-    next_due_t: float
-    confirmation: int = 0
-
-
-class _HardenedMAVLink(mavlink2.MAVLink):
-    """pymavlink parser whose signature check verifies the hash before the timestamp."""
-
-    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
-        key = self.signing.secret_key
-        assert key is not None
-        if hashlib.sha256(key + bytes(msgbuf[:-6])).digest()[:6] != bytes(msgbuf[-6:]):
-            return False
-        link_id = msgbuf[-13]
-        timestamp = int.from_bytes(bytes(msgbuf[-12:-6]), "little")
-        stream = (link_id, srcSystem, srcComponent)
-        last = self.signing.stream_timestamps.get(stream)
-        if last is not None:
-            if timestamp <= last:
-                return False  # replay
-        elif timestamp + 60 * 100_000 < self.signing.timestamp:
-            return False  # new stream more than one minute stale
-        self.signing.stream_timestamps[stream] = timestamp
-        self.signing.timestamp = max(self.signing.timestamp, timestamp)
-        return True
+COUNTERS = (
+    "frames_ok",
+    "frames_sent",
+    "frames_accepted",
+    "bytes_received",
+    "bytes_dropped",
+    *(f"rejected_{reason}" for reason in REJECTION_REASONS),
+    "frames_bad_crc",
+    "frames_bad_data",
+    "frames_bad_signature",
+    "frames_rejected_v1",
+    "frames_foreign",
+    "radio_status_received",
+    "messages_dropped_unknown",
+    "messages_wrong_direction",
+    "messages_bad_content",
+    "messages_delivered",
+    "texts_received",
+    "heartbeats_received",
+    "link_losses",
+    "commands_sent",
+    "commands_retransmitted",
+    "commands_acked",
+    "commands_rejected",
+    "commands_failed",
+    "commands_received",
+    "commands_duplicate",
+    "parser_resets",
+    "frame_log_overflow",
+    "text_log_overflow",
+    "state_saves",
+    "state_save_errors",
+)
 
 
 class _PortWriter:
@@ -124,32 +131,17 @@ class _PortWriter:
         self.port.write(self.last)
 
 
-COUNTERS = (
-    "frames_ok",
-    "frames_sent",
-    "bytes_received",
-    "bytes_dropped",
-    "frames_bad_crc",
-    "frames_bad_data",
-    "frames_bad_signature",
-    "frames_rejected_v1",
-    "frames_foreign",
-    "radio_status_received",
-    "messages_dropped_unknown",
-    "messages_wrong_direction",
-    "messages_bad_content",
-    "messages_delivered",
-    "heartbeats_received",
-    "commands_sent",
-    "commands_retransmitted",
-    "commands_acked",
-    "commands_rejected",
-    "commands_failed",
-    "commands_received",
-    "commands_duplicate",
-    "parser_resets",
-    "frame_log_overflow",
-)
+def _as_key(key: LinkKey | bytes | None, insecure: bool) -> LinkKey | None:
+    if insecure:
+        if key is not None:
+            raise ValueError("pass either a signing key or insecure=True, not both")
+        return None
+    if key is None:
+        raise ValueError(
+            "a signing key is required (spibot.link.keys.load_key(FILE) on hardware, "
+            "ephemeral_key() for a run without a key file); insecure=True only in tests"
+        )
+    return key if isinstance(key, LinkKey) else LinkKey(key)
 
 
 class LinkEndpoint:
@@ -160,75 +152,99 @@ class LinkEndpoint:
         port: RadioPort,
         role: Literal["drone", "robot"],
         params: EndpointParams | None = None,
-        signing_key: bytes | None = None,
-        initial_signing_timestamp: int = 0,
+        *,
+        key: LinkKey | bytes | None = None,
+        insecure: bool = False,
+        clock: Clock = wall_clock,
     ) -> None:
-        if role not in codec.IDENTITIES:
+        if role not in IDENTITIES:
             raise ValueError(f"role must be 'drone' or 'robot', not {role!r}")
         self.params = params or EndpointParams()
-        self.me = codec.IDENTITIES[role]
-        self.peer = codec.IDENTITIES["robot" if role == "drone" else "drone"]
-        self._writer = _PortWriter(port)
+        self.me = IDENTITIES[role]
+        self.peer = peer_of(role)
+        self.key = _as_key(key, insecure)
+        self.link_id = LINK_IDS[role]
+        self._clock = clock
         self._port = port
+        self._writer = _PortWriter(port)
         self._mav = self._new_parser()
-        self._signing = signing_key is not None
-        if signing_key is not None:
-            if not isinstance(signing_key, bytes) or len(signing_key) != 32:
-                raise ValueError("signing_key must be 32 bytes")
-            s = self._mav.signing
-            s.secret_key = signing_key
-            s.sign_outgoing = True
-            s.link_id = self.params.signing_link_id
-            s.timestamp = int(initial_signing_timestamp)
-            # Only the radio's own RADIO_STATUS may pass unsigned (link.md pitfall 3).
-            s.allow_unsigned_callback = lambda _mav, msg_id: msg_id == codec.RADIO_STATUS_MSG_ID
+        if self.key is not None:
+            state = self.key.state
+            start = max(self._now_ts(), state.tx.get(self.link_id, -1) + 1, state.local_timestamp)
+            self._mav.enable_signing(self.key.secret, self.link_id, start, _radio_status_only)
         self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
-        self._next_seq = 0
-        self._pending: dict[int, _Pending] = {}
-        self._failed: list[AppMessage] = []
-        self._seen: deque[tuple[int, int]] = deque()
-        self._seen_set: set[tuple[int, int]] = set()
+        self._commands = CommandSender(
+            self.params.command_retry_interval_s, self.params.command_max_retransmits
+        )
+        self._dedupe = CommandDeduper(self.params.dedupe_window)
+        self._frames = FrameLog(self.params.frame_log_max)
+        self._texts = TextLog(self.params.text_log_max)
         self._next_heartbeat_t: float | None = None
         self.last_peer_heartbeat_t: float | None = None
-        self.ack_latencies_s: deque[float] = deque(maxlen=1000)
-        self._frames: deque[FrameRecord] = deque()
-        self._texts: list[tuple[float, int, str]] = []
+        self._t_first: float | None = None
+        self._was_alive = False
+        self._last_persist_t: float | None = None
+        self._persist_now = False
 
-    def _new_parser(self) -> _HardenedMAVLink:
-        mav = _HardenedMAVLink(self._writer, self.me.sysid, self.me.compid)
-        mav.robust_parsing = True
-        return mav
+    @property
+    def signing(self) -> bool:
+        return self.key is not None
 
-    # --- signing clock ------------------------------------------------------------------------
-    def _signing_now(self, t: float) -> int:
-        return max(0, int((self.params.signing_clock_offset_s + t - SIGNING_EPOCH_UNIX_S) * 1e5))
+    def _new_parser(self) -> HardenedMAVLink:
+        guard = ReplayGuard(self.key.state) if self.key is not None else None
+        expected = (LINK_IDS[self.peer.role], self.peer.sysid, self.peer.compid)
+        return HardenedMAVLink(self._writer, self.me.sysid, self.me.compid, guard, expected)
 
-    def _sync_signing_clock(self, t: float) -> None:
-        if self._signing:
+    # --- signing clock and state --------------------------------------------------------------
+    def _now_ts(self) -> int:
+        return signing_timestamp(self._clock())
+
+    def _sync_signing_clock(self) -> None:
+        if self.signing:
             # ts = max(ts + 1, now): pymavlink adds +1 per packet (link.md pitfall 4)
-            self._mav.signing.timestamp = max(self._mav.signing.timestamp, self._signing_now(t))
+            self._mav.signing.timestamp = max(self._mav.signing.timestamp, self._now_ts())
 
     @property
     def signing_timestamp(self) -> int:
-        """Persist this at least once a minute; restart with max(clock, stored)."""
+        """The timestamp the next signed frame will carry (10 us units since 2015)."""
         return self._mav.signing.timestamp
 
-    # --- sending ------------------------------------------------------------------------------
-    def _record(
-        self, t: float, direction: str, msg_type: str, sysid: int, compid: int, data: bytes
-    ):
-        if self.params.frame_log_max == 0:
+    def _persist(self, t: float | None, force: bool = False) -> None:
+        """Save the signing state when due (at least every persist period) or when forced."""
+        if self.key is None or self.key.state.path is None or not self.key.state.dirty:
             return
-        if len(self._frames) >= self.params.frame_log_max:
-            self._frames.popleft()
-            self.counters["frame_log_overflow"] += 1
-        self._frames.append(FrameRecord(t, direction, msg_type, sysid, compid, data))  # type: ignore[arg-type]
+        last = self._last_persist_t
+        period = self.params.signing_persist_period_s
+        if not force and last is not None and t is not None and t - last < period:
+            return
+        try:
+            self.key.state.save()
+            self.counters["state_saves"] += 1
+        except OSError as error:
+            # a full or read-only disk must not stop the robot; the counter shows it
+            self.counters["state_save_errors"] += 1
+            log.warning("cannot save signing state %s: %s", self.key.state.path, error)
+        if t is not None:
+            self._last_persist_t = t
+
+    def close(self) -> None:
+        """Save the signing state now (call on shutdown). The port is the caller's."""
+        self._persist(None, force=True)
+
+    # --- sending ------------------------------------------------------------------------------
+    def _record(self, record: FrameRecord) -> None:
+        self._frames.append(record)
+        self.counters["frame_log_overflow"] = self._frames.overflow
 
     def _send_mav(self, m: mavlink2.MAVLink_message, t: float) -> None:
-        self._sync_signing_clock(t)
+        self._sync_signing_clock()
         self._mav.send(m)
+        if self.key is not None:
+            self.key.state.note_sent(self.link_id, self._mav.signing.timestamp - 1)
         self.counters["frames_sent"] += 1
-        self._record(t, "tx", m.get_type(), self.me.sysid, self.me.compid, self._writer.last)
+        me = self.me
+        data = self._writer.last
+        self._record(FrameRecord(t, "tx", m.get_type(), me.sysid, me.compid, data, me.role))
 
     def send(self, msg: AppMessage, t: float) -> int | None:
         """Send an app message now; commands return their sequence number."""
@@ -237,13 +253,10 @@ class LinkEndpoint:
         if not codec.is_command(msg):
             self._send_mav(codec.to_mavlink(msg, self.peer), t)
             return None
-        seq = self._next_seq
-        self._next_seq = (self._next_seq + 1) % codec.MAX_EXACT_FLOAT_INT
+        seq = self._commands.allocate_seq()
         m = codec.to_mavlink(msg, self.peer, seq, 0)
         self._send_mav(m, t)
-        self._pending[seq] = _Pending(
-            msg, int(m.command), seq, t, t + self.params.command_retry_interval_s
-        )
+        self._commands.track(msg, int(m.command), seq, t)
         self.counters["commands_sent"] += 1
         if isinstance(msg, AbortMission) and codec.abort_category(msg.reason) != msg.reason:
             # the command carries only the category: send the detail as a readable event
@@ -255,197 +268,236 @@ class LinkEndpoint:
         self._send_mav(codec.status_text(text, severity), t)
 
     def tick(self, t: float) -> None:
-        """Heartbeat when due; retransmit unacknowledged commands; give up after the limit."""
+        """Heartbeat when due; retransmit unacknowledged commands; persist signing state."""
+        self._note_time(t)
         if self._next_heartbeat_t is None or t >= self._next_heartbeat_t:
             self._send_mav(codec.heartbeat(self.me), t)
             self._next_heartbeat_t = t + self.params.heartbeat_period_s
-        for seq, p in list(self._pending.items()):
-            if t < p.next_due_t:
-                continue
-            if p.confirmation >= self.params.command_max_retransmits:
-                del self._pending[seq]
-                self._failed.append(p.msg)
-                self.counters["commands_failed"] += 1
-                continue
-            p.confirmation += 1
-            p.next_due_t = t + self.params.command_retry_interval_s
-            self._send_mav(codec.to_mavlink(p.msg, self.peer, seq, p.confirmation), t)
+        resend, gave_up = self._commands.due(t)
+        self.counters["commands_failed"] += gave_up
+        for p in resend:
+            self._send_mav(codec.to_mavlink(p.msg, self.peer, p.seq, p.confirmation), t)
             self.counters["commands_retransmitted"] += 1
+        self._update_link_state(t)
+        self._persist(t)
 
     # --- receiving ----------------------------------------------------------------------------
     def poll(self, t: float) -> list[AppMessage]:
-        """Read the port, parse, ack commands; return new app messages in arrival order."""
+        """Read the port, parse, check, ack commands; return new app messages in arrival order."""
+        self._note_time(t)
         data = self._port.read()
-        if not data:
-            return []
-        self.counters["bytes_received"] += len(data)
-        self._sync_signing_clock(t)
+        out: list[AppMessage] = []
+        if data:
+            self.counters["bytes_received"] += len(data)
+            self._sync_signing_clock()
+            for m in self._parse(data):
+                app = self._handle(m, t)
+                if app is not None:
+                    out.append(app)
+            self.counters["messages_delivered"] += len(out)
+        self._update_link_state(t)
+        self._persist(t, force=self._persist_now)
+        self._persist_now = False
+        return out
+
+    def _parse(self, data: bytes) -> list[mavlink2.MAVLink_message]:
         try:
-            msgs = self._mav.parse_buffer(data) or []
+            return self._mav.parse_buffer(data) or []
         except Exception:  # noqa: BLE001 - a parser bug must not take the robot down
             self.counters["parser_resets"] += 1
             self.counters["bytes_dropped"] += self._mav.buf_len()
-            self._mav = self._new_parser_keep_signing()
+            signing, seq = self._mav.signing, self._mav.seq
+            self._mav = self._new_parser()
+            self._mav.signing, self._mav.seq = signing, seq
             return []
-        out: list[AppMessage] = []
-        for m in msgs:
-            app = self._handle(m, t)
-            if app is not None:
-                out.append(app)
-        self.counters["messages_delivered"] += len(out)
-        return out
 
-    def _new_parser_keep_signing(self) -> _HardenedMAVLink:
-        signing = self._mav.signing
-        seq = self._mav.seq
-        mav = self._new_parser()
-        mav.signing = signing
-        mav.seq = seq
-        return mav
-
-    def _count_bad(self, m: mavlink2.MAVLink_bad_data, t: float) -> None:
-        reason = str(m.reason)
-        self.counters["bytes_dropped"] += len(m.data)
-        if "CRC" in reason:
-            self.counters["frames_bad_crc"] += 1
-        elif "signature" in reason:
-            self.counters["frames_bad_signature"] += 1
-        elif reason != "Bad prefix":
-            self.counters["frames_bad_data"] += 1
-        self._record(t, "rx", "BAD_DATA", 0, 0, bytes(m.data))
+    def _verdict(
+        self,
+        t: float,
+        m: mavlink2.MAVLink_message,
+        raw: bytes,
+        reason: Reason | None = None,
+        detail: str | None = None,
+    ) -> None:
+        """Count and record one received frame: accepted if reason is None."""
+        if reason is None:
+            self.counters["frames_accepted"] += 1
+        else:
+            self.counters[f"rejected_{reason}"] += 1
+            legacy = screening.LEGACY_COUNTER.get(detail or "")
+            if legacy is not None:
+                self.counters[legacy] += 1
+        if isinstance(m, mavlink2.MAVLink_bad_data):
+            sysid = compid = 0
+        else:
+            sysid, compid = screening.source_of(m)
+        self._record(
+            FrameRecord(
+                t,
+                "rx",
+                m.get_type(),
+                sysid,
+                compid,
+                raw,
+                side=self.me.role,
+                accepted=reason is None,
+                reason=reason,
+                detail=detail,
+            )
+        )
 
     def _handle(self, m: mavlink2.MAVLink_message, t: float) -> AppMessage | None:
-        if isinstance(m, mavlink2.MAVLink_bad_data):
-            self._count_bad(m, t)
-            return None
         raw = bytes(m.get_msgbuf())
-        if raw[:1] == bytes([mavlink2.PROTOCOL_MARKER_V1]):
-            self.counters["frames_rejected_v1"] += 1
+        if isinstance(m, mavlink2.MAVLink_bad_data):
             self.counters["bytes_dropped"] += len(raw)
+            self._verdict(t, m, raw, *screening.classify_bad_data(m))
             return None
-        if isinstance(m, mavlink2.MAVLink_unknown):
-            self.counters["messages_dropped_unknown"] += 1
+        verdict = screening.screen(m, raw, self.me, self.peer, self.signing)
+        if verdict is not None:
+            if verdict[0] == "v1":
+                self.counters["bytes_dropped"] += len(raw)
+            self._verdict(t, m, raw, *verdict)
             return None
-        header = m.get_header()
-        source = (header.srcSystem, header.srcComponent)
-        self._record(t, "rx", m.get_type(), source[0], source[1], raw)
-        if source == SIK_SOURCE and m.get_msgId() == codec.RADIO_STATUS_MSG_ID:
+        return self._dispatch(m, raw, t)
+
+    def _dispatch(self, m: mavlink2.MAVLink_message, raw: bytes, t: float) -> AppMessage | None:
+        """Act on a frame that passed the checks of `screening.screen`."""
+        msg_id = m.get_msgId()
+        if msg_id == RADIO_STATUS_MSG_ID:
             self.counters["radio_status_received"] += 1
-            return None
-        if source != (self.peer.sysid, self.peer.compid):
-            self.counters["frames_foreign"] += 1
+            self._verdict(t, m, raw)
             return None
         self.counters["frames_ok"] += 1
-        msg_id = m.get_msgId()
         if msg_id == mavlink2.MAVLINK_MSG_ID_HEARTBEAT:
             self.counters["heartbeats_received"] += 1
             self.last_peer_heartbeat_t = t
+            self._verdict(t, m, raw)
             return None
         if msg_id == mavlink2.MAVLINK_MSG_ID_COMMAND_ACK:
             self._handle_ack(m, t)
+            self._verdict(t, m, raw)
             return None
         if msg_id == mavlink2.MAVLINK_MSG_ID_COMMAND_LONG:
-            return self._handle_command(m, t)
+            return self._handle_command(m, raw, t)
         try:
             app = codec.from_mavlink(m)
         except codec.CodecError:
-            self.counters["messages_bad_content"] += 1
+            self._verdict(t, m, raw, "other", "bad_content")
             return None
         if app is None:
-            if msg_id == mavlink2.MAVLINK_MSG_ID_STATUSTEXT:
-                text = m.text if isinstance(m.text, str) else m.text.decode("ascii", "replace")
-                self._texts.append((t, int(m.severity), text))
+            if msg_id != mavlink2.MAVLINK_MSG_ID_STATUSTEXT:
+                self._verdict(t, m, raw, "other", "unknown_message")
+                return None
+            self._texts.append(t, int(m.severity), codec.statustext_of(m))
+            self.counters["texts_received"] += 1
+            self.counters["text_log_overflow"] = self._texts.overflow
+            self._verdict(t, m, raw)
             return None
         if codec.SENDER_ROLE[type(app)] != self.peer.role:
-            self.counters["messages_wrong_direction"] += 1
+            self._verdict(t, m, raw, "other", "wrong_direction")
             return None
+        self._verdict(t, m, raw)
         return app
 
     def _handle_ack(self, m: mavlink2.MAVLink_command_ack_message, t: float) -> None:
-        if (m.target_system, m.target_component) not in ((self.me.sysid, self.me.compid), (0, 0)):
-            self.counters["frames_foreign"] += 1
-            return
-        p = self._pending.get(m.result_param2)
-        if p is None or p.command != m.command:
-            return  # ack for a command already settled (a duplicate ack): nothing to do
-        if m.result == mavlink2.MAV_RESULT_IN_PROGRESS:
-            p.next_due_t = t + self.params.command_retry_interval_s
-            return
-        del self._pending[p.seq]
-        if m.result == mavlink2.MAV_RESULT_ACCEPTED:
+        outcome = self._commands.on_ack(m.command, m.result_param2, m.result, t)
+        if outcome is AckOutcome.ACKED:
             self.counters["commands_acked"] += 1
-            self.ack_latencies_s.append(t - p.first_sent_t)
-        else:
+        elif outcome is AckOutcome.REJECTED:
             self.counters["commands_rejected"] += 1
-            self._failed.append(p.msg)
 
     def _handle_command(
-        self, m: mavlink2.MAVLink_command_long_message, t: float
+        self, m: mavlink2.MAVLink_command_long_message, raw: bytes, t: float
     ) -> AppMessage | None:
-        if m.target_system not in (0, self.me.sysid) or m.target_component not in (
-            0,
-            self.me.compid,
-        ):
-            self.counters["frames_foreign"] += 1
-            return None
         self.counters["commands_received"] += 1
         try:
             seq = codec.command_seq_of(m)
             app = codec.from_mavlink(m)
         except codec.CodecError:
-            self.counters["messages_bad_content"] += 1
+            self._verdict(t, m, raw, "other", "bad_content")
             return None  # no valid sequence to name in an ack: let the sender time out
         if app is None:
-            self.counters["messages_dropped_unknown"] += 1
+            self._verdict(t, m, raw, "other", "unknown_command")
             self._send_mav(codec.command_ack(m, seq, mavlink2.MAV_RESULT_UNSUPPORTED), t)
             return None
         if codec.SENDER_ROLE[type(app)] != self.peer.role:
-            self.counters["messages_wrong_direction"] += 1
+            self._verdict(t, m, raw, "other", "wrong_direction")
             self._send_mav(codec.command_ack(m, seq, mavlink2.MAV_RESULT_DENIED), t)
             return None
         # Ack every copy (the previous ack may have been lost), deliver the first only.
+        self._verdict(t, m, raw)
         self._send_mav(codec.command_ack(m, seq, mavlink2.MAV_RESULT_ACCEPTED), t)
-        key = (int(m.command), seq)
-        if key in self._seen_set:
+        if not self._dedupe.first_time((int(m.command), seq)):
             self.counters["commands_duplicate"] += 1
             return None
-        self._seen.append(key)
-        self._seen_set.add(key)
-        if len(self._seen) > self.params.dedupe_window:
-            self._seen_set.discard(self._seen.popleft())
+        # a command is what a replay after a crash would aim at: save its timestamp now
+        self._persist_now = True
         return app
 
-    # --- state --------------------------------------------------------------------------------
+    # --- link state ---------------------------------------------------------------------------
+    def _note_time(self, t: float) -> None:
+        if self._t_first is None:
+            self._t_first = t
+
+    def _update_link_state(self, t: float) -> None:
+        alive = self.link_alive(t)
+        if self._was_alive and not alive:
+            self.counters["link_losses"] += 1
+        self._was_alive = alive
+
     def link_alive(self, t: float) -> bool:
-        """A peer heartbeat arrived within link_timeout_s."""
+        """A peer heartbeat arrived within link_timeout_s (5 s, ArduPilot's GCS failsafe)."""
         last = self.last_peer_heartbeat_t
         return last is not None and t - last <= self.params.link_timeout_s
 
+    def link_lost_for(self, t: float) -> float:
+        """Seconds the link has been lost at t; 0.0 while alive.
+
+        Counted from when the last peer heartbeat timed out, or, if none ever arrived, from
+        link_timeout_s after this endpoint's first poll/tick.
+        """
+        if self.link_alive(t):
+            return 0.0
+        ref = (
+            self.last_peer_heartbeat_t if self.last_peer_heartbeat_t is not None else self._t_first
+        )
+        if ref is None:
+            return 0.0
+        return max(0.0, t - ref - self.params.link_timeout_s)
+
+    # --- draining and stats -------------------------------------------------------------------
     @property
     def pending_commands(self) -> list[AppMessage]:
-        return [p.msg for p in self._pending.values()]
+        return [p.msg for p in self._commands.pending.values()]
+
+    @property
+    def ack_latencies_s(self) -> list[float]:
+        """Time from first send to ACCEPTED ack of the last (up to 1000) acked commands."""
+        return list(self._commands.ack_latencies_s)
 
     def drain_failed(self) -> list[AppMessage]:
         """Commands that were rejected or never acked within the retry limit."""
-        out, self._failed = self._failed, []
-        return out
+        return self._commands.drain_failed()
 
     def drain_frames(self) -> list[FrameRecord]:
-        """Raw frames sent and received since the last call (for the mission log)."""
-        out = list(self._frames)
-        self._frames.clear()
-        return out
+        """Raw frames sent and received since the last call, with verdicts (for the log)."""
+        return self._frames.drain()
 
     def drain_texts(self) -> list[tuple[float, int, str]]:
         """Human-readable STATUSTEXT events received: (t, severity, text)."""
-        out, self._texts = self._texts, []
-        return out
+        return self._texts.drain()
 
     @property
     def stats(self) -> dict[str, int | float]:
         s: dict[str, int | float] = dict(self.counters)
-        s["commands_pending"] = len(self._pending)
-        if self._signing:
+        s["commands_pending"] = len(self._commands.pending)
+        s["signing_enabled"] = int(self.signing)
+        if self.signing:
             sg = self._mav.signing
             s.update(signing_goodsig=sg.goodsig_count, signing_badsig=sg.badsig_count)
         return s
+
+
+def _radio_status_only(_mav: mavlink2.MAVLink, msg_id: int) -> bool:
+    # pymavlink's unsigned callback sees only the id; screening re-checks source and signature
+    return msg_id == RADIO_STATUS_MSG_ID

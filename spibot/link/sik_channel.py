@@ -13,7 +13,13 @@ What it models (figures from ../shared/reference/link.md unless noted):
   sojourn times; one RF environment shared by both directions);
 - random byte flips per delivered byte, and RADIO_STATUS frames injected by each radio into
   its own host's stream (1 Hz between packets, optionally mid-packet at a configurable rate,
-  which corrupts the frame it lands in).
+  which corrupts the frame it lands in);
+- a third transmitter (an intruder's SiK radio on the same channel): `inject(t, to, data)`
+  delivers raw bytes into one side's receive stream at t + their air time. Injected bytes
+  are NOT subject to the loss, latency or corruption models and do not take air from the
+  genuine traffic: the attacker gets the best case (a worst case for us), no random draw is
+  consumed (a mission with an intruder file keeps the same genuine-link randomness), and
+  collisions/jamming, which no cryptography prevents, stay out of scope.
 
 No wall clock: the caller advances simulated time with advance(t). Writes are stamped with
 the channel's current time (the last advance), so call advance(t) before the endpoints act
@@ -23,20 +29,24 @@ at time t. Same seed and same calls give the same deliveries.
 from __future__ import annotations
 
 import heapq
+import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 from pymavlink.dialects.v20 import common as mavlink2
+
+from spibot.config import ParamsModel
+from spibot.link.addresses import SIK_COMPID, SIK_SYSID
 
 DRONE_TO_ROBOT = 0
 ROBOT_TO_DRONE = 1
-SIK_SYSID = ord("3")  # SiK firmware's RADIO_SOURCE_SYSTEM
-SIK_COMPID = mavlink2.MAV_COMP_ID_TELEMETRY_RADIO  # 68 = 'D', SiK's RADIO_SOURCE_COMPONENT
+TOWARDS = {"robot": DRONE_TO_ROBOT, "drone": ROBOT_TO_DRONE}  # receiving side -> direction
 
 
-class LinkParams(BaseModel):
+class LinkParams(ParamsModel):
     """Simulated SiK radio link (defaults: normal use, link.md figures)."""
 
     model_config = ConfigDict(extra="forbid")
@@ -79,6 +89,11 @@ class LinkParams(BaseModel):
     byte_flip_rate: float = Field(
         1e-4, ge=0, le=1, description="per-byte corruption (assumption: ~0.6 % of 60-B frames)"
     )
+    outages: list[tuple[float, float]] = Field(
+        default_factory=list,
+        description="radio silent (RF outage: every packet lost both ways) over [start_s, "
+        "start_s + duration_s); for link-loss tests and fault runs",
+    )
     radio_status_rate_hz: float = Field(
         1.0, ge=0, description="RADIO_STATUS injected by each radio (SiK MAVLINK=1, ~1 Hz)"
     )
@@ -94,6 +109,9 @@ class LinkParams(BaseModel):
     def _latency_order(self) -> LinkParams:
         if not self.latency_min_s < self.latency_mean_s < self.latency_max_s:
             raise ValueError("need latency_min_s < latency_mean_s < latency_max_s")
+        for start, duration in self.outages:
+            if start < 0 or duration <= 0:
+                raise ValueError(f"outage ({start}, {duration}): need start_s >= 0, duration_s > 0")
         return self
 
     @property
@@ -125,6 +143,7 @@ class _Direction:
             "radio_status_injected": 0,
             "radio_status_midframe": 0,
             "bytes_delivered": 0,
+            "bytes_injected": 0,
         }
     )
 
@@ -187,6 +206,22 @@ class SikChannel:
         out = bytes(d.rx)
         d.rx.clear()
         return out
+
+    def inject(self, t: float, to: Literal["robot", "drone"], data: bytes) -> float:
+        """Bytes from a third transmitter, into `to`'s receive stream; returns the arrival time.
+
+        They arrive at t + len(data) / air rate (whole, uncorrupted, never lost; see the
+        module docstring), between the genuine packets, once advance() reaches that time.
+        """
+        if to not in TOWARDS:
+            raise ValueError(f"inject: 'to' must be 'robot' or 'drone', not {to!r}")
+        if not math.isfinite(t) or t < 0:
+            raise ValueError(f"inject: t must be a finite time >= 0, not {t!r}")
+        d = self._dirs[TOWARDS[to]]
+        arrival = t + len(data) / self.params.air_bytes_per_s
+        self._push(d, arrival, bytes(data))
+        d.stats["bytes_injected"] += len(data)
+        return arrival
 
     # --- random models -----------------------------------------------------------------------
     def _sojourn(self, bad: bool) -> float:
@@ -263,6 +298,9 @@ class SikChannel:
         start, i = min(candidates, key=lambda c: c[0])  # ties keep round-robin order
         return (i, start) if start <= t else None
 
+    def _in_outage(self, t: float) -> bool:
+        return any(start <= t < start + duration for start, duration in self.params.outages)
+
     def advance(self, t: float) -> None:
         """Run the radio up to simulated time t (seconds, non-decreasing)."""
         if t < self.now:
@@ -277,7 +315,13 @@ class SikChannel:
             self._next_dir = 1 - i
             d.stats["packets_sent"] += 1
             loss = self.params.loss_bad if self._in_burst(start) else self.params.loss_good
-            if self.rng.random() < loss:
+            # The loss draw comes first, outage or not, so a run with an outage keeps the same
+            # random stream as the run without it (paired comparisons).
+            lost = self.rng.random() < loss
+            if self._in_outage(start):
+                d.stats["packets_lost_outage"] = d.stats.get("packets_lost_outage", 0) + 1
+                lost = True
+            if lost:
                 d.stats["packets_lost"] += 1
                 d.stats["bytes_lost"] += len(packet)
                 continue

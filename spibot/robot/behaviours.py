@@ -11,8 +11,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.actions import Action
 from spibot.core.gait import GaitParams, TripodGait
 from spibot.core.grasp_check import GraspCheck, GraspCheckParams, check_grasp
@@ -20,7 +21,7 @@ from spibot.core.mission_state import MissionState
 from spibot.core.postures import Posture, PostureParams, posture_joints
 
 
-class BehaviourParams(BaseModel):
+class BehaviourParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     gait: GaitParams = Field(default_factory=GaitParams)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from spibot.devices import RadioPort
 from spibot.link.endpoint import LinkEndpoint
+from spibot.link.keys import LinkKey
 from spibot.logs.link_topics import log_link_frames
 from spibot.logs.mcap_log import McapLog
 from spibot.robot.devices import RobotDevices
@@ -52,10 +53,13 @@ def run_onboard(
     duration_s: float | None = None,
     clock: Callable[[], float] = time.monotonic,
     sleep: Callable[[float], None] = time.sleep,
+    key: LinkKey | None = None,
 ) -> LoopStats:
     """Run the robot at params.tick_s until duration_s (None: until interrupted)."""
     params = params or RuntimeParams()
-    link = LinkEndpoint(radio, "robot")
+    if key is None:
+        raise ValueError("the robot's link needs its signing key (spibot keygen)")
+    link = LinkEndpoint(radio, "robot", key=key)
     runtime = RobotRuntime(devices, link, planner, params)
     log = McapLog(log_path) if log_path is not None else None
     stats = LoopStats()
@@ -87,11 +91,16 @@ def run_onboard_hardware(
     planner: str,
     log_dir: Path,
     duration_s: float | None = None,
+    key_path: Path | None = None,
 ) -> LoopStats:
     """Build the real devices and the serial radio, then run the loop (on the Jetson)."""
     from spibot.hardware.robot_devices import build_hardware_robot, load_hardware_config
+    from spibot.link.keys import load_key
     from spibot.link.serial_port import SerialRadioPort
 
+    if key_path is None:
+        raise ValueError("the robot's link needs its signing key: --link-key FILE (spibot keygen)")
+    key = load_key(key_path)
     config = load_hardware_config(hardware_config)
     with build_hardware_robot(config) as hardware:
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -102,4 +111,5 @@ def run_onboard_hardware(
             planner,
             log_path=log_dir / f"robot-{stamp}.mcap",
             duration_s=duration_s,
+            key=key,
         )

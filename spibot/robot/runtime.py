@@ -24,6 +24,7 @@ from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.actions import Action
 from spibot.core.constants import CONTROL_PERIOD_S
 from spibot.core.estimation.estimator import EstimatorParams, MissionEvent, MissionStateEstimator
@@ -60,7 +61,7 @@ class Mode(StrEnum):
     RETRY_WAIT = "retry_wait"
 
 
-class RuntimeParams(BaseModel):
+class RuntimeParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     tick_s: float = Field(

@@ -12,15 +12,16 @@ from typing import Literal
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
 from spibot.devices import ImuReading
 from spibot.sim.sensor_support import find_id, next_slot, pick_fault
 from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
 
-class ImuParams(BaseModel):
+class ImuParams(ParamsModel):
     """MPU6050 (datasheet figures; HW reference IMU section) as configured on the robot."""
 
     model_config = ConfigDict(extra="forbid")

@@ -8,13 +8,14 @@ of the world that read them: `sim.winch` (winch), `sim.sensors` (faults), `sim.w
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.sim.winch import SimWinchParams
 from spibot.world.faults import SensorFaults
 
 
-class WorldParams(BaseModel):
+class WorldParams(ParamsModel):
     """Everything of the simulated world that is not in the scene or the episode spec."""
 
     model_config = ConfigDict(extra="forbid")

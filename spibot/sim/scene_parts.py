@@ -16,15 +16,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.constants import PHYSICS_TIMESTEP_S
 
 ASSET_DIR = Path(__file__).parent / "assets" / "spibot"
 ROBOT_FILE = "spibot.xml"
 
 
-class SceneOptions(BaseModel):
+class SceneOptions(ParamsModel):
     """Placement of the mission parts common to every scenario."""
 
     model_config = ConfigDict(extra="forbid")

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.leg_geometry import JOINT_NAMES, N_JOINTS
 
 
-class ServoParams(BaseModel):
+class ServoParams(ParamsModel):
     """HX-35H figures (reference/hardware.md)."""
 
     model_config = ConfigDict(extra="forbid")

@@ -14,14 +14,15 @@ from typing import Literal
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.devices import RangeReading
 from spibot.sim.sensor_support import find_id, next_slot, pick_fault
 from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
 
-class HcSr04ModelParams(BaseModel):
+class HcSr04ModelParams(ParamsModel):
     """HC-SR04 (HW reference, HC-SR04 section) and the beam model used to simulate it."""
 
     model_config = ConfigDict(extra="forbid")

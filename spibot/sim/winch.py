@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.winch_motor import WinchMotorSpec
 from spibot.devices import WinchReading
 
 
-class SimWinchParams(BaseModel):
+class SimWinchParams(ParamsModel):
     """The simulated winch: its motor, the line on the drum and the current sensing."""
 
     model_config = ConfigDict(extra="forbid")

@@ -17,7 +17,9 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from spibot.config import ParamsModel
 
 DOFS: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 SeaState = Literal["SS0", "SS1", "SS2", "SS3", "SS4", "pontoon"]
@@ -33,7 +35,7 @@ WMO_SIGNIFICANT_WAVE_HEIGHT_M: dict[str, tuple[float, float]] = {
 }
 
 
-class DofMotion(BaseModel):
+class DofMotion(ParamsModel):
     """One degree of freedom: equivalent single-sine amplitude and dominant period."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -97,7 +99,7 @@ SEA_STATE_PRESETS: dict[str, dict[str, DofMotion]] = {
 }
 
 
-class DeckMotionParams(BaseModel):
+class DeckMotionParams(ParamsModel):
     """Deck motion: a preset by sea state plus optional per-DOF overrides."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

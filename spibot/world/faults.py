@@ -24,7 +24,9 @@ from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
+
+from spibot.config import ParamsModel
 
 FaultKind = Literal["ok", "dead", "stuck", "garbage", "intermittent", "delayed"]
 
@@ -46,7 +48,7 @@ class _Dropped:
 DROPPED = _Dropped()
 
 
-class FaultSpec(BaseModel):
+class FaultSpec(ParamsModel):
     """One sensor's fault: its kind, when it starts and ends, and its knobs."""
 
     model_config = ConfigDict(extra="forbid")
@@ -87,7 +89,7 @@ class FaultSpec(BaseModel):
         return self.end_s is None or t < self.end_s
 
 
-class SensorFaults(BaseModel):
+class SensorFaults(ParamsModel):
     """Fault specs for every robot sensor (all `ok` by default)."""
 
     model_config = ConfigDict(extra="forbid")

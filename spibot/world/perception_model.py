@@ -22,9 +22,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
-from spibot.config import ConfigError
+from spibot.config import ConfigError, ParamsModel
 from spibot.core.angles import wrap_angle
 from spibot.devices import TargetObservation
 from spibot.world.deck_motion import rotation_matrix
@@ -54,7 +54,7 @@ class PerceptionTruth:
     camera_lin_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # world (m/s)
 
 
-class PerceptionParams(BaseModel):
+class PerceptionParams(ParamsModel):
     """Camera, detector noise and delivery of the drone's target observations."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

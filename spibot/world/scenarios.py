@@ -20,9 +20,9 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
-from spibot.config import ConfigError
+from spibot.config import ConfigError, ParamsModel
 from spibot.world.deck_motion import DeckMotion, DeckMotionParams
 from spibot.world.perception_model import (
     PerceptionParams,
@@ -43,7 +43,7 @@ from spibot.world.wind import DroneHoverParams, DroneStationKeeping, WindField, 
 TWO_PI = 2.0 * np.pi
 
 
-class ScenarioParams(BaseModel):
+class ScenarioParams(ParamsModel):
     """Everything that defines a scenario; the random parts are ranges drawn per episode."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

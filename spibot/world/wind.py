@@ -19,15 +19,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 from scipy.linalg import expm
 
+from spibot.config import ParamsModel
 from spibot.core.constants import CONTROL_PERIOD_S, GRAVITY_MPS2
 
 _CHUNK_S = 60.0  # lazy extension step: draws happen in fixed-size blocks -> order-independent
 
 
-class WindParams(BaseModel):
+class WindParams(ParamsModel):
     """Mean wind and gusts (Dryden-like, first order)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -179,7 +180,7 @@ class WindField:
         return self._mean + self.gust_wind_frame(t) @ self._to_world.T
 
 
-class DroneHoverParams(BaseModel):
+class DroneHoverParams(ParamsModel):
     """A hovering multirotor's position loop and drag (all est.; docs/parameters.md)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -1,7 +1,9 @@
 """App messages <-> MAVLink 2: round trips, real wire bytes, frame conventions, bad content."""
 
 import math
+import struct
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -19,11 +21,11 @@ from spibot.core.messages import (
 from spibot.link import codec
 
 MESSAGES = [
-    StartMission(attempt=3),
+    StartMission(attempt=3, mission_id=4711),
     TargetPose(t_capture=12.345678, x_m=0.75, y_m=-0.25, yaw_rad=0.5),
-    AbortMission(reason="link_lost"),
-    RetryRequest(reason=RetryReason.GRASP_FAILED),
-    GraspConfirmed(),
+    AbortMission(reason="link_lost", mission_id=4711, attempt=3),
+    RetryRequest(reason=RetryReason.GRASP_FAILED, mission_id=4711, attempt=3),
+    GraspConfirmed(mission_id=4711, attempt=3),
     RobotStatus(action="forward_approaching", load_state="slack", tilt_rad=0.087),
 ]
 
@@ -64,7 +66,7 @@ def test_round_trip_through_real_mavlink2_bytes(msg):
 
 def test_standard_message_choices():
     ids = {type(msg).__name__: parse(wire(msg))[0].get_msgId() for msg in MESSAGES}
-    assert ids["TargetPose"] == 149  # LANDING_TARGET
+    assert ids["TargetPose"] == 385  # TUNNEL: has target ids (LANDING_TARGET has none)
     assert ids["RobotStatus"] == 253  # STATUSTEXT
     for name in ("StartMission", "AbortMission", "RetryRequest", "GraspConfirmed"):
         assert ids[name] == 76  # COMMAND_LONG
@@ -74,16 +76,13 @@ def test_standard_message_choices():
     assert sorted(commands.values()) == [31010, 31011, 31012, 31013]
 
 
-def test_landing_target_is_body_frd_vision_fiducial():
+def test_target_pose_is_a_tunnel_addressed_to_the_robot_with_a_private_payload_type():
     (m,) = parse(wire(TargetPose(t_capture=2.5, x_m=1.0, y_m=0.4, yaw_rad=0.3)))
-    assert m.frame == mavlink2.MAV_FRAME_BODY_FRD
-    assert m.type == mavlink2.LANDING_TARGET_TYPE_VISION_FIDUCIAL
-    assert m.position_valid == 1
-    assert m.time_usec == 2_500_000
-    # robot frame y left -> FRD y right; yaw left (CCW from above) -> negative about z down
-    assert (m.x, m.y, m.z) == pytest.approx((1.0, -0.4, 0.0))
-    assert 2 * math.atan2(m.q[3], m.q[0]) == pytest.approx(-0.3, abs=1e-6)
-    assert m.distance == pytest.approx(math.hypot(1.0, 0.4))
+    assert (m.target_system, m.target_component) == (codec.ROBOT.sysid, codec.ROBOT.compid)
+    assert m.payload_type == codec.TARGET_POSE_PAYLOAD_TYPE >= 32768  # local/private range
+    version, time_usec, x, y, yaw = struct.unpack("<BQfff", bytes(m.payload[:21]))
+    assert (version, time_usec, m.payload_length) == (1, 2_500_000, 21)
+    assert (x, y, yaw) == pytest.approx((1.0, 0.4, 0.3))  # robot frame (FLU), as is
 
 
 @given(
@@ -96,15 +95,65 @@ def test_target_pose_round_trip_property(t, x, y, yaw):
     msg = TargetPose(t_capture=t, x_m=x, y_m=y, yaw_rad=yaw)
     back = codec.from_mavlink(parse(wire(msg))[0])
     assert back.t_capture == pytest.approx(t, abs=1e-6)
-    assert (back.x_m, back.y_m) == pytest.approx((x, y), rel=1e-6, abs=1e-6)
+    assert (back.x_m, back.y_m) == pytest.approx((x, y), rel=1e-6, abs=1e-6)  # float32
     assert math.remainder(back.yaw_rad - yaw, 2 * math.pi) == pytest.approx(0, abs=1e-5)
 
 
-def test_command_carries_sequence_and_confirmation():
-    (m,) = parse(wire(StartMission(attempt=2), seq=4242, confirmation=3))
-    assert (m.param1, m.param7, m.confirmation) == (2.0, 4242.0, 3)
+def tunnel(payload: bytes, payload_type=codec.TARGET_POSE_PAYLOAD_TYPE, length=None):
+    body = list(payload) + [0] * (128 - len(payload))
+    n = len(payload) if length is None else length
+    return mavlink2.MAVLink_tunnel_message(2, 25, payload_type, n, body)
+
+
+@pytest.mark.parametrize(
+    "payload, length",
+    [
+        (struct.pack("<BQfff", 1, 0, float("nan"), 0, 0), None),
+        (struct.pack("<BQfff", 1, 0, 0, float("inf"), 0), None),
+        (struct.pack("<BQfff", 2, 0, 1, 0, 0), None),  # unknown version
+        (struct.pack("<BQff", 1, 0, 1, 0), None),  # short
+        (struct.pack("<BQfff", 1, 0, 1, 0, 0), 128),  # length field lies
+        (b"", 0),
+    ],
+)
+def test_malformed_target_pose_payloads_are_codec_errors(payload, length):
+    with pytest.raises(codec.CodecError):
+        codec.from_mavlink(tunnel(payload, length=length))
+
+
+def test_other_tunnel_payload_types_are_not_app_messages():
+    assert codec.from_mavlink(tunnel(b"\x01\x02", payload_type=32770)) is None
+    assert codec.from_mavlink(tunnel(b"\x01\x02", payload_type=0)) is None
+
+
+def test_landing_target_is_no_longer_an_app_message():
+    lt = mavlink2.MAVLink_landing_target_message(
+        0, 0, 12, 0, 0, 1, 0, 0, 1, 0, 0, [1, 0, 0, 0], 2, 1
+    )
+    assert codec.from_mavlink(lt) is None
+
+
+def test_command_carries_scope_sequence_and_confirmation():
+    (m,) = parse(wire(StartMission(attempt=2, mission_id=99), seq=4242, confirmation=3))
+    assert (m.param1, m.param2, m.param3, m.param7, m.confirmation) == (0, 99, 2, 4242, 3)
     assert (m.target_system, m.target_component) == (codec.ROBOT.sysid, codec.ROBOT.compid)
     assert codec.command_seq_of(m) == 4242
+    (m,) = parse(wire(AbortMission("unsafe", mission_id=7, attempt=1), seq=5))
+    assert (m.param1, m.param2, m.param3) == (4, 7, 1)
+
+
+def test_command_scope_and_mission_ids():
+    assert codec.command_scope(GraspConfirmed(mission_id=5, attempt=2)) == (5, 2)
+    assert codec.command_scope(StartMission(3)) == (0, 3)
+    assert codec.command_scope(TargetPose(0, 0, 0, 0)) is None
+    ids = {codec.new_mission_id() for _ in range(50)}
+    assert len(ids) > 45 and all(0 < i < 2**24 for i in ids)
+    seeded = [codec.new_mission_id(np.random.default_rng(3)) for _ in range(2)]
+    assert seeded[0] == seeded[1]
+    with pytest.raises(ValueError):
+        codec.to_mavlink(StartMission(1, mission_id=2**24), codec.ROBOT)
+    with pytest.raises(ValueError):
+        codec.to_mavlink(GraspConfirmed(attempt=-1), codec.DRONE)
 
 
 def test_abort_reason_travels_as_its_category():
@@ -125,6 +174,10 @@ def test_invalid_app_content_is_rejected():
     bad = mavlink2.MAVLink_command_long_message(2, 25, 31012, 0, 99.0, 0, 0, 0, 0, 0, 1.0)
     with pytest.raises(codec.CodecError):
         codec.from_mavlink(bad)
+    for params in ((0, 0.5, 0), (0, 0, float("nan")), (0, -1, 0), (0.25, 0, 0)):
+        bad = mavlink2.MAVLink_command_long_message(2, 25, 31010, 0, *params, 0, 0, 0, 1.0)
+        with pytest.raises(codec.CodecError):
+            codec.from_mavlink(bad)
     text = mavlink2.MAVLink_statustext_message(6, b"RS approaching")
     with pytest.raises(codec.CodecError):
         codec.from_mavlink(text)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from spibot.devices import ForceReading, ImuReading, RangeReading
+from spibot.link.keys import ephemeral_key
 from spibot.link.serial_port import SerialRadioPort
 from spibot.logs.mcap_log import read_log
 from spibot.robot.devices import RobotDevices
@@ -61,6 +62,7 @@ def test_onboard_loop_ticks_at_50_hz_commands_servos_and_logs(tmp_path):
         duration_s=2.0,
         clock=clock,
         sleep=clock.sleep,
+        key=ephemeral_key(),
     )
     assert 99 <= stats.ticks <= 101 and stats.overruns == 0
     assert len(servos.moves) == stats.ticks

@@ -41,6 +41,7 @@ CASE_HEIGHT_M = 0.098
 STABILIZING = posture_joints(Posture.STABILIZING)
 GRASP = posture_joints(Posture.GRASP)
 OPEN = posture_joints(Posture.OPEN)
+TEST_KEY = bytes(range(1, 33))  # a fixed signing key for the loopback link
 
 
 class Rig:
@@ -316,8 +317,8 @@ def test_abort_mission_stops_and_folds():
 def test_start_and_status_cross_a_real_mavlink_endpoint(planner):
     """The drone's StartMission and poses arrive as MAVLink frames; RobotStatus goes back."""
     robot_port, drone_port = FakeRadioPort.pair()
-    drone = LinkEndpoint(drone_port, "drone")
-    rig = Rig(planner, link=LinkEndpoint(robot_port, "robot"))
+    drone = LinkEndpoint(drone_port, "drone", key=TEST_KEY)
+    rig = Rig(planner, link=LinkEndpoint(robot_port, "robot", key=TEST_KEY))
     rig.hang_then_land()
     drone.send(StartMission(1), rig.t)
     drone.send(rig.pose_now(1.0), rig.t)

@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.estimation.target_tracker import PoseLike, TargetTracker, TrackerParams
 from spibot.core.estimation.tether_load import (
     FallbackParams,
@@ -38,7 +39,7 @@ class MissionEvent(StrEnum):
     HANGING = "hanging"  # the robot is known to hang now (stowed / lifted after a retry)
 
 
-class EstimatorParams(BaseModel):
+class EstimatorParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     ultrasonic: UltrasonicParams = Field(default_factory=UltrasonicParams)

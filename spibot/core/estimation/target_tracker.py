@@ -18,8 +18,9 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Protocol
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.angles import wrap_angle
 
 
@@ -39,7 +40,7 @@ class PoseLike(Protocol):
     def yaw_rad(self) -> float: ...
 
 
-class TrackerParams(BaseModel):
+class TrackerParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     speed_efficiency: float = Field(

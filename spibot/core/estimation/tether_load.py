@@ -16,8 +16,9 @@ import math
 from collections import deque
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
 from spibot.core.load_state import LoadState
 from spibot.devices import ForceReading, ImuReading
@@ -32,7 +33,7 @@ class ForceHealth(StrEnum):
     IMPLAUSIBLE = "implausible"  # no load seen while the robot is known to hang
 
 
-class TetherLoadParams(BaseModel):
+class TetherLoadParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     nominal_slack_counts: float = Field(
@@ -267,7 +268,7 @@ class TetherLoadClassifier:
         }
 
 
-class FallbackParams(BaseModel):
+class FallbackParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     ground_max_m: float = Field(

@@ -14,8 +14,9 @@ from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
 from spibot.devices import ImuReading
 
@@ -49,7 +50,7 @@ def _cross(a: Vec3, b: Vec3) -> Vec3:
     return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
 
 
-class TiltParams(BaseModel):
+class TiltParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     kp: float = Field(

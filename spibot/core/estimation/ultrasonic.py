@@ -13,8 +13,9 @@ from __future__ import annotations
 from collections import deque
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.devices import RangeReading
 
 SENSORS: tuple[str, str] = ("front", "rear")
@@ -28,7 +29,7 @@ class RangeHealth(StrEnum):
     IMPLAUSIBLE = "implausible"  # most recent readings out of range or jumping impossibly
 
 
-class UltrasonicParams(BaseModel):
+class UltrasonicParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     min_range_m: float = Field(0.02, gt=0, description="HC-SR04 blind zone 2 cm (HW).")

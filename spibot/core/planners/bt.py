@@ -15,8 +15,9 @@ from collections.abc import Callable
 from typing import Any
 
 import py_trees
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.actions import Action
 from spibot.core.mission_state import MissionState
 from spibot.core.planners.base import Decision
@@ -27,7 +28,7 @@ from spibot.core.selection import SelectionParams
 Status = py_trees.common.Status
 
 
-class BtParams(BaseModel):
+class BtParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     selection: SelectionParams = Field(

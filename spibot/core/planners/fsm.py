@@ -19,8 +19,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.actions import Action
 from spibot.core.mission_state import MissionState
 from spibot.core.planners.base import Decision
@@ -29,7 +30,7 @@ from spibot.core.precedence import SPEC
 from spibot.core.selection import SelectionParams
 
 
-class FsmParams(BaseModel):
+class FsmParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
 
     selection: SelectionParams = Field(

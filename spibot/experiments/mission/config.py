@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.core.selection import SelectionParams
 from spibot.drone.params import DroneMissionParams
 from spibot.link.sik_channel import LinkParams
@@ -11,7 +12,7 @@ from spibot.robot.runtime import RuntimeParams
 from spibot.sim.world import WorldParams
 
 
-class MissionConfig(BaseModel):
+class MissionConfig(ParamsModel):
     """Everything a mission can be configured with (YAML sections of `--config`)."""
 
     model_config = ConfigDict(extra="forbid")

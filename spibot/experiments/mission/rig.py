@@ -15,6 +15,8 @@ from spibot.core.planners import make_planner
 from spibot.drone.mission_manager import MissionManager
 from spibot.experiments.mission.config import MissionConfig
 from spibot.link.endpoint import LinkEndpoint
+from spibot.link.keys import ephemeral_key
+from spibot.link.signing import sim_clock
 from spibot.link.sik_channel import SikChannel
 from spibot.robot.devices import RobotDevices
 from spibot.robot.runtime import RobotRuntime, TickRecord
@@ -74,8 +76,12 @@ def build_rig(spec: EpisodeSpec, config: MissionConfig, planner: str) -> Mission
     """Assemble the world of `spec` and both programs configured by `config`."""
     world = SimWorld(spec, config.world)
     channel = SikChannel(config.link, spec.seeds.link)
-    robot_link = LinkEndpoint(channel.robot_port, "robot")
-    drone_link = LinkEndpoint(channel.drone_port, "drone")
+    # A mission without a key file gets a key of its own, drawn from the link seed: the run
+    # stays reproducible, and in simulation the key guards nothing real.
+    key = ephemeral_key(np.random.default_rng([spec.seeds.link, 0x51C]))
+    clock = sim_clock(lambda: channel.now)
+    robot_link = LinkEndpoint(channel.robot_port, "robot", key=key, clock=clock)
+    drone_link = LinkEndpoint(channel.drone_port, "drone", key=key, clock=clock)
     devices = RobotDevices(
         servos=world.servos,
         ranges=world.rangefinders,

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.world.terrain.heightfield import Heightfield
 
 
-class BumpParams(BaseModel):
+class BumpParams(ParamsModel):
     """A rock or mound placed under (near) a landing point."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -11,12 +11,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from spibot.config import ParamsModel
 from spibot.world.deck_motion import SeaState
 
 
-class TerrainGrid(BaseModel):
+class TerrainGrid(ParamsModel):
     """The fields every kind has; each kind's parameters subclass this and fix `kind`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
