@@ -1,18 +1,27 @@
 """The `spibot` command line: thin wrappers over run_* functions in the package.
 
 Every command imports its implementation lazily so `spibot --help` stays fast and one area's
-import cost does not load the others. Errors the user can fix (bad arguments, bad config)
-exit non-zero with a clear message, never a traceback.
+import cost does not load the others. Errors the user can fix (bad arguments, bad config, key
+or intruder files, an `--out` that cannot be written) are found before any work starts and
+exit with code 2 and one `error:` message, never a traceback (spibot.commands.checks). Every
+numeric option is finite and within a physical range, shown in `--help`.
 """
 
 from __future__ import annotations
 
-import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
+from spibot.commands.checks import (
+    check_number,
+    check_output_dir,
+    check_output_file,
+    range_text,
+    strict_json,
+)
 from spibot.config import ConfigError
 from spibot.core.planners import PLANNER_NAMES
 
@@ -28,9 +37,56 @@ ConfigOpt = Annotated[
 ]
 
 
+MAX_SEED = 2**32 - 1  # numpy seeds any int >= 0; a bound keeps typos like 1e30 out
+MAX_CAMPAIGN_MISSIONS = 100_000  # per planner: ~a week of CPU time, far beyond any campaign
+WALK_MIN_S = 0.1  # at least a few 20 ms ticks after the stride ramp's share, or no speed
+WALK_MAX_S = 600.0
+ROBOT_MAX_S = 7 * 86400.0
+
+
 def _fail(message: str, code: int = 2) -> None:
     typer.secho(f"error: {message}", err=True, fg=typer.colors.RED)
     raise typer.Exit(code)
+
+
+def _bounded(option: str, lo: float | None, hi: float | None, lo_open: bool) -> Callable:
+    """A typer callback refusing non-finite or out-of-range values with one `error:` line.
+
+    click's own ranges let NaN through (every comparison with NaN is false), hence this.
+    """
+
+    def callback(value: Any) -> Any:
+        if value is None:
+            return None
+        try:
+            return check_number(value, option, lo, hi, lo_open, integer=isinstance(value, int))
+        except ConfigError as error:
+            _fail(str(error))
+
+    return callback
+
+
+def _number(flag: str, help: str, lo: float | None, hi: float | None, lo_open: bool = False) -> Any:
+    """A numeric option that must be finite and within [lo, hi] (or (lo, hi])."""
+    return typer.Option(
+        flag,
+        help=f"{help} Range: {range_text(lo, hi, lo_open).removeprefix('in ')}.",
+        callback=_bounded(flag, lo, hi, lo_open),
+    )
+
+
+def _seed_option(help: str = "Seed: same seed, same mission.") -> Any:
+    return _number("--seed", help, 0, MAX_SEED)
+
+
+LinkKeyOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--link-key",
+        help="The 32-byte MAVLink signing key file (spibot keygen) both ends of the simulated "
+        "link use; its .state file beside it is updated. Default: a key made for the run.",
+    ),
+]
 
 
 def _check_planner(name: str, allow_all: bool = False) -> None:
@@ -58,9 +114,10 @@ def select(
     _check_planner(planner)
     try:
         result = run_select(state_json, planner=planner, config_path=config)
+        text = strict_json(result, "the decision", indent=2)
     except ConfigError as error:
         _fail(str(error))
-    typer.echo(json.dumps(result, indent=2))
+    typer.echo(text)
 
 
 @app.command("check-weights")
@@ -86,6 +143,7 @@ def sweep(
     from spibot.commands.select import run_sweep
 
     try:
+        check_output_dir(out)
         run_sweep(out_dir=out, config_path=config)
     except ConfigError as error:
         _fail(str(error))
@@ -94,13 +152,19 @@ def sweep(
 @app.command("export-model")
 def export_model(
     scenario: Annotated[str, typer.Option(help="Scenario name, e.g. flat, pontoon, ship_deck.")],
-    out: Annotated[Path, typer.Option(help="Scene XML file to write (assets beside it).")],
-    seed: Annotated[int, typer.Option(help="Seed of the randomized world.")] = 0,
+    out: Annotated[
+        Path, typer.Option(help="Scene XML file to write, or a directory (assets beside it).")
+    ],
+    seed: Annotated[int, _seed_option("Seed of the randomized world.")] = 0,
 ) -> None:
     """Write a complete MuJoCo scene that mujoco.MjModel.from_xml_path loads."""
-    from spibot.sim.scene import export_scene
-
     try:
+        if out.suffix == ".xml":
+            check_output_file(out)
+        else:
+            check_output_dir(out)
+        from spibot.sim.scene import export_scene
+
         path = export_scene(scenario, seed=seed, out=out)
     except ConfigError as error:
         _fail(str(error))
@@ -110,21 +174,31 @@ def export_model(
 @app.command()
 def walk(
     terrain: Annotated[str, typer.Option(help="Terrain / scenario name, e.g. flat.")] = "flat",
-    v: Annotated[float, typer.Option("--v", help="Commanded forward speed, m/s.")] = 0.15,
-    omega: Annotated[float, typer.Option("--omega", help="Commanded yaw rate, rad/s.")] = 0.0,
-    seconds: Annotated[float, typer.Option(help="Duration of the walk, s.")] = 5.0,
-    seed: Annotated[int, typer.Option(help="Seed.")] = 0,
+    v: Annotated[
+        float, _number("--v", "Commanded forward speed, m/s (the gait clips it).", -1.0, 1.0)
+    ] = 0.15,
+    omega: Annotated[
+        float, _number("--omega", "Commanded yaw rate, rad/s (the gait clips it).", -5.0, 5.0)
+    ] = 0.0,
+    seconds: Annotated[
+        float, _number("--seconds", "Duration of the walk, s.", WALK_MIN_S, WALK_MAX_S)
+    ] = 5.0,
+    seed: Annotated[int, _seed_option("Seed.")] = 0,
     json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    config: Annotated[
+        Path | None, typer.Option("--config", help="YAML file overriding the gait parameters.")
+    ] = None,
 ) -> None:
     """Walk the simulated robot with the tripod gait and report what it achieved."""
-    from spibot.commands.walk import run_walk
+    from spibot.commands.walk import run_walk_command
 
     try:
-        result = run_walk(terrain=terrain, v=v, omega=omega, seconds=seconds, seed=seed)
+        result = run_walk_command(terrain, v, omega, seconds, seed, config_path=config)
+        text = strict_json(result, "the walk's result") if json_out else ""
     except ConfigError as error:
         _fail(str(error))
     if json_out:
-        typer.echo(json.dumps(result))
+        typer.echo(text)
     else:
         for key, value in result.items():
             typer.echo(f"{key:>20}: {value}")
@@ -133,62 +207,92 @@ def walk(
 @app.command()
 def mission(
     scenario: Annotated[str, typer.Option(help="Scenario name (pontoon, grass, ...).")] = "pontoon",
-    seed: Annotated[int, typer.Option(help="Seed: same seed, same mission.")] = 0,
+    seed: Annotated[int, _seed_option()] = 0,
     planner: Annotated[str, typer.Option(help="affordance | fsm | bt")] = "affordance",
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("runs/mission"),
     video: Annotated[bool, typer.Option(help="Also render mission.mp4 (slow).")] = False,
     config: ConfigOpt = None,
+    link_key: LinkKeyOpt = None,
+    intruder: Annotated[
+        Path | None,
+        typer.Option(
+            "--intruder",
+            help='A third radio on the channel: JSON lines {"t": s, "to": "robot"|"drone", '
+            '"hex": "<raw bytes>"}, each injected into that side\'s receive stream at sim time t.',
+        ),
+    ] = None,
 ) -> None:
     """Run one full simulated retrieval mission and write its report, pictures and log."""
-    from spibot.commands.mission import run_mission_command
-
     _check_planner(planner)
+    from spibot.link.intruder import IntruderFileError
+    from spibot.link.keys import KeyFileError
+
     try:
+        check_output_dir(out)
+        from spibot.commands.mission import run_mission_command
+
         run_mission_command(
-            scenario=scenario, seed=seed, planner=planner, out=out, video=video, config_path=config
+            scenario=scenario,
+            seed=seed,
+            planner=planner,
+            out=out,
+            video=video,
+            config_path=config,
+            link_key=link_key,
+            intruder=intruder,
         )
-    except ConfigError as error:
+    except (ConfigError, KeyFileError, IntruderFileError) as error:
         _fail(str(error))
 
 
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("runs/demo"),
-    seed: Annotated[int, typer.Option(help="Seed.")] = 1,
+    seed: Annotated[int, _seed_option("Seed.")] = 1,
+    link_key: LinkKeyOpt = None,
 ) -> None:
     """The main job: one full retrieval mission on the pontoon, with report, pictures and log."""
-    from spibot.commands.mission import run_demo
+    from spibot.link.keys import KeyFileError
 
-    run_demo(out=out, seed=seed)
+    try:
+        check_output_dir(out)
+        from spibot.commands.mission import run_demo
+
+        run_demo(out=out, seed=seed, link_key=link_key)
+    except (ConfigError, KeyFileError) as error:
+        _fail(str(error))
 
 
 @app.command()
 def campaign(
     suite: Annotated[str, typer.Option(help="smoke | paper | hard | path/to/suite.yaml")] = "smoke",
     n: Annotated[
-        int | None, typer.Option("--n", help="Missions per planner (default: the suite's).")
+        int | None,
+        _number("--n", "Missions per planner (default: the suite's).", 1, MAX_CAMPAIGN_MISSIONS),
     ] = None,
     planner: Annotated[str, typer.Option(help="affordance | fsm | bt | all")] = "affordance",
-    workers: Annotated[int, typer.Option(help="Parallel workers (processes or Ray tasks).")] = 1,
+    workers: Annotated[
+        int, _number("--workers", "Parallel workers (processes or Ray tasks).", 1, 1024)
+    ] = 1,
     backend: Annotated[str, typer.Option(help="local (process pool) | ray")] = "local",
     address: Annotated[
         str | None, typer.Option(help="Ray cluster address (default: start a local instance).")
     ] = None,
-    seed_base: Annotated[int, typer.Option("--seed-base", help="Mission i uses seed S + i.")] = 0,
+    seed_base: Annotated[
+        int,
+        _number("--seed-base", "Mission i uses seed S + i.", 0, MAX_SEED - MAX_CAMPAIGN_MISSIONS),
+    ] = 0,
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("runs/campaign"),
     config: ConfigOpt = None,
 ) -> None:
     """Run N randomized missions per planner; write summary.json, summary.md and plots."""
-    from spibot.commands.campaign import run_campaign_command
-
     _check_planner(planner, allow_all=True)
     if backend not in ("local", "ray"):
         _fail(f"--backend must be local or ray, not {backend!r}")
-    if workers < 1:
-        _fail("--workers must be at least 1")
-    if n is not None and n < 1:
-        _fail("--n must be at least 1")
     try:
+        check_output_dir(out)
+        from spibot.commands.campaign import run_campaign_command
+
         run_campaign_command(
             suite, n, planner, workers, backend, address, seed_base, out, config_path=config
         )
@@ -199,15 +303,42 @@ def campaign(
 @app.command()
 def bench(
     out: Annotated[Path, typer.Option(help="Directory for bench.json.")] = Path("runs/bench"),
-    rtf_runs: Annotated[int, typer.Option("--rtf-runs", help="Missions for the RTF median.")] = 3,
+    rtf_runs: Annotated[
+        int, _number("--rtf-runs", "Missions for the RTF median (at least 3).", 3, 100)
+    ] = 3,
     throughput_missions: Annotated[
-        int, typer.Option("--throughput-missions", help="Missions per worker count.")
+        int, _number("--throughput-missions", "Missions per worker count.", 1, 1000)
     ] = 6,
 ) -> None:
     """Measure sim real-time factor, missions per minute, control tick and selection latency."""
+    try:
+        check_output_dir(out)
+    except ConfigError as error:
+        _fail(str(error))
     from spibot.commands.campaign import run_bench_command
 
     run_bench_command(out, rtf_runs=rtf_runs, throughput_missions=throughput_missions)
+
+
+@app.command()
+def keygen(
+    out: Annotated[Path, typer.Option(help="Key file to write (32 random bytes, mode 0600).")],
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace an existing key file (cuts off its holders).")
+    ] = False,
+) -> None:
+    """Make the MAVLink signing key the robot and the drone share; install it on both."""
+    from spibot.link.keys import KeyFileError, generate_key
+
+    try:
+        check_output_file(out)
+        path = generate_key(out, overwrite=force)
+    except (ConfigError, KeyFileError) as error:
+        _fail(str(error))
+    typer.echo(
+        f"wrote {path} (mode 0600). Install the same file on the robot and on the drone's "
+        "companion computer over a wired connection (docs/link_security.md)."
+    )
 
 
 @app.command()
@@ -221,7 +352,14 @@ def robot(
     planner: Annotated[str, typer.Option(help="affordance | fsm | bt")] = "affordance",
     log_dir: Annotated[Path, typer.Option(help="Directory for the MCAP logs.")] = Path("logs"),
     seconds: Annotated[
-        float | None, typer.Option(help="Stop after this long (default: run until Ctrl-C).")
+        float | None,
+        _number(
+            "--seconds",
+            "Stop after this long (default: run until Ctrl-C).",
+            0,
+            ROBOT_MAX_S,
+            lo_open=True,
+        ),
     ] = None,
     link_key: Annotated[
         Path | None,
@@ -240,6 +378,7 @@ def robot(
     if link_key is None:
         _fail("--link-key FILE is required: the link is signed (make one with spibot keygen)")
     try:
+        check_output_dir(log_dir, "--log-dir")
         stats = run_onboard_hardware(
             hardware_config, radio, planner, log_dir, seconds, key_path=link_key
         )

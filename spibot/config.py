@@ -26,11 +26,21 @@ def _admits_bool(annotation: object) -> bool:
     return False
 
 
+class FieldValueError(ValueError):
+    """A model-level check that blames one field: its name joins the error's location."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
 class ParamsModel(BaseModel):
     """Base of every parameter model: strict about unknown fields, non-finite numbers, booleans."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
+    # A model validator, not a field one: pydantic refuses "before" field validators on the
+    # discriminator fields of tagged unions (the terrain kinds).
     @model_validator(mode="before")
     @classmethod
     def _no_boolean_for_a_number(cls, data: object) -> object:
@@ -42,7 +52,9 @@ class ParamsModel(BaseModel):
                     and field is not None
                     and not _admits_bool(field.annotation)
                 ):
-                    raise ValueError(f"{name}: expected a number or text, not {value}")
+                    raise FieldValueError(
+                        name, f"expected a number or text, not {str(value).lower()}"
+                    )
         return data
 
 
@@ -53,11 +65,23 @@ class ConfigError(ValueError):
     """A configuration file or value is wrong; the message says where and why."""
 
 
+def error_items(error: ValidationError) -> list[tuple[str, str]]:
+    """(dotted field, message) of every problem in `error` ("" for the model as a whole)."""
+    items = []
+    for item in error.errors():
+        loc = tuple(str(part) for part in item["loc"])
+        message = item["msg"].removeprefix("Value error, ")  # pydantic's wrapper adds nothing
+        cause = item.get("ctx", {}).get("error")
+        if isinstance(cause, FieldValueError):
+            loc, message = (*loc, cause.field), str(cause)
+        items.append((".".join(loc), message))
+    return items
+
+
 def format_validation_error(error: ValidationError, source: str) -> str:
     lines = [f"invalid configuration in {source}:"]
-    for item in error.errors():
-        field = ".".join(str(part) for part in item["loc"]) or "<root>"
-        lines.append(f"  - {field}: {item['msg']}")
+    for field, message in error_items(error):
+        lines.append(f"  - {field or '<root>'}: {message}")
     return "\n".join(lines)
 
 
@@ -66,6 +90,14 @@ def validate_model(model: type[ModelT], data: object, source: str = "<data>") ->
         return model.model_validate(data)
     except ValidationError as error:
         raise ConfigError(format_validation_error(error, source)) from None
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """PyYAML's complaint on one line: the problem and where (its own text spans lines)."""
+    problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+    mark = getattr(error, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return f"{problem}{where}"
 
 
 def load_model(model: type[ModelT], path: str | Path | None) -> ModelT:
@@ -82,7 +114,7 @@ def load_model(model: type[ModelT], path: str | Path | None) -> ModelT:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as error:
-        raise ConfigError(f"config file {path} is not valid YAML: {error}") from None
+        raise ConfigError(f"config file {path} is not valid YAML: {_yaml_problem(error)}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):

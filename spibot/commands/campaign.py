@@ -7,7 +7,6 @@ printed on the terminal) and ground_times.png / success.png.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from spibot.config import ConfigError, load_model
+from spibot.logs.mcap_log import strict_json_text
 
 PARTIAL_ROWS = "missions.partial.jsonl"  # rows so far, in arrival order; gone once complete
 
@@ -176,10 +176,10 @@ def write_campaign(summary: dict, rows: list[dict], out: Path) -> list[Path]:
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    (out / "summary.json").write_text(strict_json_text(summary, indent=1))
     with open(out / "missions.jsonl", "w") as fh:
         for row in rows:
-            fh.write(json.dumps(row) + "\n")
+            fh.write(strict_json_text(row) + "\n")
     (out / "summary.md").write_text(summary_markdown(summary))
     plots = plot_campaign(summary, rows, out)
     return [out / "summary.json", out / "missions.jsonl", out / "summary.md", *plots]
@@ -222,7 +222,7 @@ class _CampaignProgress:
         self.ok += int(row["success"])
         self.done += 1
         self.progress.update(self.task, advance=1, ok=self.ok)
-        self.partial.write(json.dumps(row) + "\n")
+        self.partial.write(strict_json_text(row) + "\n")
         self.partial.flush()
         if not self.console.is_terminal and (
             self.done % self.every == 0 or self.done == self.total

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from rich.console import Console
@@ -11,7 +10,27 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from spibot.config import load_model
 from spibot.experiments.mission import MissionConfig, run_mission
 from spibot.experiments.plots import plot_timeline, plot_trajectory
+from spibot.link.intruder import IntruderFrame, load_intruder_file
+from spibot.link.keys import LinkKey, load_key
+from spibot.logs.mcap_log import strict_json_text
 from spibot.world.scenarios import scenario_params
+
+
+def load_mission_inputs(
+    scenario: str,
+    config_path: Path | None,
+    link_key: Path | None,
+    intruder: Path | None,
+) -> tuple[MissionConfig, LinkKey | None, list[IntruderFrame] | None]:
+    """Everything a mission reads from files, checked before any simulation starts.
+
+    Raises ConfigError (scenario, config), KeyFileError (key) or IntruderFileError (intruder).
+    """
+    scenario_params(scenario)  # unknown scenario -> ConfigError before any work
+    config = load_model(MissionConfig, config_path)
+    key = load_key(link_key) if link_key is not None else None
+    frames = load_intruder_file(intruder) if intruder is not None else None
+    return config, key, frames
 
 
 def run_mission_command(
@@ -22,11 +41,16 @@ def run_mission_command(
     video: bool = False,
     config_path: Path | None = None,
     console: Console | None = None,
+    link_key: Path | None = None,
+    intruder: Path | None = None,
 ) -> dict:
-    """`spibot mission`: one mission into `out` (report.json, plots, log.mcap, mission.mp4)."""
+    """`spibot mission`: one mission into `out` (report.json, plots, log.mcap, mission.mp4).
+
+    `link_key`: a key file both simulated ends sign with (default: a key made for the run);
+    `intruder`: a JSON-lines file of raw frames a third radio injects (spibot.link.intruder).
+    """
     console = console or Console(stderr=True)
-    scenario_params(scenario)  # unknown scenario -> ConfigError before any work
-    config = load_model(MissionConfig, config_path)
+    config, key, frames = load_mission_inputs(scenario, config_path, link_key, intruder)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     recorder = None
@@ -61,6 +85,8 @@ def run_mission_command(
             log_path=out / "log.mcap",
             on_tick=on_tick,
             frame_callback=recorder.capture if recorder else None,
+            key=key,
+            intruder=frames,
         )
         progress.update(
             task,
@@ -69,7 +95,7 @@ def run_mission_command(
             action="done",
         )
     report = result.report
-    (out / "report.json").write_text(json.dumps(report, indent=1))
+    (out / "report.json").write_text(strict_json_text(report, indent=1))
     plot_timeline(report, out / "timeline.png")
     plot_trajectory(report, out / "trajectory.png")
     if recorder is not None:
@@ -89,6 +115,6 @@ def run_mission_command(
     return report
 
 
-def run_demo(out: Path, seed: int = 1) -> dict:
+def run_demo(out: Path, seed: int = 1, link_key: Path | None = None) -> dict:
     """The main job: one mission on the pontoon, with everything a user wants to look at."""
-    return run_mission_command("pontoon", seed, "affordance", out)
+    return run_mission_command("pontoon", seed, "affordance", out, link_key=link_key)

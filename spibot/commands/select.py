@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from spibot.commands.checks import check_number, strict_json
 from spibot.config import ConfigError, load_model
 from spibot.core.actions import SELECTABLE_ACTIONS, Action
 from spibot.core.mission_state import MissionState
@@ -20,6 +21,9 @@ from spibot.core.selection import SelectionParams, Selector, state_variables
 
 _BOOL_KEYS = ("mission_started", "landed", "over_target", "unstable")
 _FLOAT_KEYS = ("heading_error_rad", "distance_m")
+# Physical ranges: a heading error is an angle in [-pi, pi] (docs/architecture.md); the robot
+# lands about a metre from the case, so 100 m is far beyond anything it would see.
+_FLOAT_RANGES = {"heading_error_rad": (-math.pi, math.pi), "distance_m": (0.0, 100.0)}
 
 # The paper's figure colours: orange stabilizing, yellow aligning, green approaching, blue
 # forward approach, dark blue grasping, red retry.
@@ -55,16 +59,8 @@ def parse_state_json(text: str) -> MissionState:
     for key in _BOOL_KEYS:
         if not isinstance(data[key], bool):
             raise ConfigError(f"--state-json: {key} must be true or false, not {data[key]!r}")
-    for key in _FLOAT_KEYS:
-        value = data[key]
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise ConfigError(f"--state-json: {key} must be a finite number, not {value!r}")
-    if data["distance_m"] < 0:
-        raise ConfigError(f"--state-json: distance_m must be >= 0, not {data['distance_m']!r}")
+    for key, (lo, hi) in _FLOAT_RANGES.items():
+        check_number(data[key], f"--state-json: {key}", lo, hi)
     return MissionState.from_dict(data)
 
 
@@ -275,7 +271,7 @@ def run_sweep(out_dir: Path, config_path: Path | None) -> dict[str, Any]:
         "landmarks": marks,
     }
     js = out_dir / "sweep.json"
-    js.write_text(json.dumps(payload))
+    js.write_text(strict_json(payload, "the sweep"))
     print(f"wrote {png}")
     print(f"wrote {js}")
     for key, value in marks.items():

@@ -7,10 +7,12 @@ commands the SimServoBus like the real bus (target + 20 ms move time).
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from spibot.config import load_model
 from spibot.core.gait import GaitParams, TripodGait, clip_command
 from spibot.core.leg_geometry import JOINT_NAMES
 from spibot.sim import scene
@@ -113,6 +115,14 @@ def run_walk(
     return _settle_and_measure(
         model, data, gait, bus.move, advance, terrain, v, omega, seconds, seed
     )
+
+
+def run_walk_command(
+    terrain: str, v: float, omega: float, seconds: float, seed: int, config_path: Path | None
+) -> dict:
+    """`spibot walk`: the gait parameters from `config_path` (YAML of GaitParams), then walk."""
+    gait_params = load_model(GaitParams, config_path)
+    return run_walk(terrain, v, omega, seconds, seed, gait_params=gait_params)
 
 
 def _settle_and_measure(

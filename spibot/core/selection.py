@@ -70,6 +70,9 @@ DEFAULT_LP_MARGIN = 0.0265
 DEFAULT_TILT_THRESHOLD_RAD = math.radians(25.0)
 
 
+MAX_WEIGHT = 1e6
+
+
 class SelectionParams(ParamsModel):
     """Parameters of the affordance x goal-proximity rule (none of them given by the paper)."""
 
@@ -78,6 +81,7 @@ class SelectionParams(ParamsModel):
     C_a: float = Field(
         DEFAULT_C_A,
         gt=0,
+        le=1000.0,  # bound: beyond it s_a is a step and the rule has no band left to act in
         description="Alignment gain in s_a = 1 - tanh(C_a theta d / D). Chosen so s_a = 0.5 "
         "(edge of 'badly aligned') is a lateral miss theta*d of 0.2 m, beyond which turning "
         "in place beats steering while walking (precedence scan; docs/selection.md).",
@@ -85,6 +89,7 @@ class SelectionParams(ParamsModel):
     C_d: float = Field(
         DEFAULT_C_D,
         gt=0,
+        le=1000.0,
         description="Distance gain in s_d = 1 - tanh(C_d |d - T_d|), 1/m. Max-margin scan with "
         "forward approach held down to the target and approach required from 0.9 m.",
     )
@@ -134,9 +139,10 @@ class SelectionParams(ParamsModel):
                 + (f"; missing: {', '.join(missing)}" if missing else "")
                 + (f"; unknown: {', '.join(extra)}" if extra else "")
             )
-        bad = [k for k, v in value.items() if not (v > 0 and math.isfinite(v))]
+        # The rule is scale-invariant in g; the upper bound keeps every priority g*alpha finite.
+        bad = [k for k, v in value.items() if not (0 < v <= MAX_WEIGHT)]
         if bad:
-            raise ValueError(f"g weights must be finite and > 0; bad: {', '.join(bad)}")
+            raise ValueError(f"g weights must be in (0, {MAX_WEIGHT:g}]; bad: {', '.join(bad)}")
         return {n: float(value[n]) for n in names}
 
     def report(self) -> dict[str, Any]:

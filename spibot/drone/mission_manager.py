@@ -10,9 +10,22 @@ diagram and the reasons):
 GOTO_DROP -> CALIB_LOWER -> CALIBRATE -> LOWER -> PAY_SLACK -> GROUND
 (settled over a point = StationHold; in GROUND the drone hovers half-way to the target)
 GROUND --GraspConfirmed--> LIFT --verified--> STOW -> SUCCEEDED
-GROUND --RetryRequest / link loss / ground timeout--> RETRACT [-> LINK_WAIT] -> REPOSITION -> LOWER
+GROUND --RetryRequest / link given up / ground timeout--> RETRACT [-> LINK_WAIT] -> REPOSITION
+-> LOWER
 LIFT --load says robot alone--> RETRACT ...;  STOW --target dropped--> RETRACT ...
 any --attempts or time used up / fault--> ABORT_STOW -> FAILED
+
+Commands are scoped: StartMission / AbortMission carry (mission_id, attempt); a RetryRequest or
+GraspConfirmed of another mission or attempt is ignored and counted (`ignored_commands`).
+
+Link loss (nothing heard from the robot for `link_timeout_s`, `LinkWatch`): while the robot is
+being lowered, paying slack or on the ground, the drone holds: station (the autopilot holds the
+last goto) and line (no reeling in; paying out only if the wire comes taut, which would drag
+the robot). A lift, stow or retract under way goes on: the load, not the link, tells what hangs
+on the wire. Silent for `link_attempt_giveup_s`: the attempt is given up (RETRACT, then the
+usual rule: LINK_WAIT until the link returns -> next attempt, or LINK_LOST). When the robot is
+heard again the drone sends the command it may have missed again (StartMission in GROUND, the
+AbortMission of an attempt given up). Every loss is a `LinkLossEvent` in `summary()`.
 
 Helpers: `LoadMonitor` (what the wire carries, calibration and verification weighings),
 `LiftOff` (flying over the case, slow take-up, climbing), `StationHold` (settled over a point),
@@ -27,6 +40,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from spibot.core.dwell import Dwell
+from spibot.core.estimation.link_watch import LinkChange, LinkWatch
 from spibot.core.load_state import LoadState
 from spibot.core.messages import (
     AbortMission,
@@ -45,6 +59,7 @@ from spibot.drone.params import DroneMissionParams
 from spibot.drone.phase_timers import PhaseTimers
 from spibot.drone.phases import TERMINAL, Outcome, Phase
 from spibot.drone.station_hold import StationHold
+from spibot.link import codec
 
 __all__ = ["MissionManager", "MissionSummary", "Outcome", "Phase", "RobotLink", "TERMINAL"]
 
@@ -54,12 +69,22 @@ TargetWorldEstimate = Callable[[float], tuple[float, float] | None]
 """t -> the target's (x, y) in the world frame as the drone's perception believes, or None."""
 
 
+# Phases in which a lost link stops the winch and the drone (the robot is near or on the ground
+# and would be moved or started without being able to hear the drone).
+HOLD_ON_LINK_LOSS = (Phase.LOWER, Phase.PAY_SLACK, Phase.GROUND)
+LIFTING = (Phase.LIFT, Phase.STOW)
+
+
 class RobotLink(Protocol):
     """Mission-level messages to and from the robot (the MAVLink endpoint implements this)."""
 
-    def send(self, msg: AppMessage, t: float) -> None: ...
+    last_peer_heartbeat_t: float | None  # when the robot's last HEARTBEAT arrived
+
+    def send(self, msg: AppMessage, t: float) -> object: ...
 
     def poll(self, t: float) -> list[AppMessage]: ...
+
+    def tick(self, t: float) -> None: ...
 
 
 class MissionManager:
@@ -75,8 +100,12 @@ class MissionManager:
         params: DroneMissionParams | None = None,
         target_world_xy: TargetWorldEstimate | None = None,
         target_xy_hint: tuple[float, float] | None = None,
+        *,
+        mission_id: int | None = None,
     ) -> None:
         p = self.p = params or DroneMissionParams()
+        # Random per mission run unless given (the simulation passes a seeded one).
+        self.mission_id = codec.new_mission_id() if mission_id is None else int(mission_id)
         self.winch = winch
         self.flight = flight
         self.detector = detector
@@ -108,8 +137,10 @@ class MissionManager:
         self._timers = PhaseTimers(p)  # restarted on every phase change
 
         self._t0: float | None = None
-        self._last_rx_t = -math.inf  # last message from the robot
-        self._link_lost_t: float | None = None  # when GROUND gave up on a silent link
+        self._link = LinkWatch(p.link_timeout_s)  # what the drone hears from the robot
+        self._attempt_given_up_for_link = False  # the robot may have missed that abort
+        self._retract_from_m: float | None = None  # RETRACT reels in from this length
+        self.ignored_commands: dict[str, int] = {"RetryRequest": 0, "GraspConfirmed": 0}
         self._inbox: list[AppMessage] = []
         self._outbox: list[tuple[float, AppMessage]] = []
 
@@ -141,11 +172,25 @@ class MissionManager:
     def load_state(self) -> LoadState | None:
         return self.load.state
 
+    @property
+    def link_lost(self) -> bool:
+        """Nothing heard from the robot for link_timeout_s."""
+        return self._link.lost
+
+    @property
+    def scope(self) -> tuple[int, int]:
+        """(mission_id, attempt) of the attempt under way: every command carries it."""
+        return (self.mission_id, self.attempt)
+
     def step(self, t: float) -> Phase:
         """Advance the mission to time t (s): read devices, handle messages, act."""
+        phase = self._step(t)
+        self.link.tick(t)  # the heartbeat, and retransmission of unacknowledged commands
+        return phase
+
+    def _step(self, t: float) -> Phase:
         if self._t0 is None:
             self._t0 = t
-            self._last_rx_t = t
             self.flight.goto(*self._drop_xy, self.p.hover_altitude_m)
             self._enter(t, Phase.GOTO_DROP, "mission start")
         if self.done:
@@ -169,6 +214,7 @@ class MissionManager:
             attempts=self.attempt,
             retries=self.retries,
             retry_reasons=tuple(self.retry_reasons),
+            mission_id=self.mission_id,
             hanging_load_n=self.load.hanging_n,
             verified_load_n=self.load.verified_load_n,
             times={key: tuple(values) for key, values in self.times.items()},
@@ -177,6 +223,9 @@ class MissionManager:
             max_line_speed_cmd_mps=self.max_speed_cmd_mps,
             line_speed_limit_mps=self.p.line_speed_limit_mps,
             transitions=tuple(dict(change) for change in self.transitions),
+            link_losses=tuple(event.to_dict() for event in self._link.events),
+            ignored_commands=dict(self.ignored_commands),
+            longest_link_silence_s=round(self._link.longest_silence_s, 3),
         )
 
     # --- plumbing -------------------------------------------------------------------------
@@ -207,7 +256,7 @@ class MissionManager:
             return False
         if t - self._t0 > self.p.winch_timeout_s:
             self._command(0.0)
-            self._schedule(AbortMission(reason="winch_fault"), t)
+            self._schedule(self._abort("winch_fault"), t)
             self._flush_outbox(t)
             self._finish(t, Outcome.WINCH_FAULT, "no winch reading")
         return True
@@ -219,7 +268,7 @@ class MissionManager:
             return False
         # A snagged robot or wire: pulling harder could break something. Stop, leave it to
         # the operator.
-        self._schedule(AbortMission(reason="tether_overload"), t)
+        self._schedule(self._abort("tether_overload"), t)
         self._flush_outbox(t)
         self._finish(t, Outcome.TETHER_FAULT, f"tether overload {self.load.filtered_n:.1f} N")
         return True
@@ -232,12 +281,7 @@ class MissionManager:
             self.load.add_reading(reading.t, reading.load_n)
             if self._stow_m is None:
                 self._stow_m = reading.paid_out_m
-        for msg in self.link.poll(t):
-            self._last_rx_t = t
-            if isinstance(msg, RetryRequest | GraspConfirmed):
-                self._inbox.append(msg)
-            elif not isinstance(msg, RobotStatus):
-                log.warning("t=%.2f unexpected message from robot: %r", t, msg)
+        self._read_link(t)
         obs = self.detector.read()
         if self._target_world_xy is not None:
             estimate = self._target_world_xy(t)
@@ -249,6 +293,70 @@ class MissionManager:
                 t,
             )
             self.poses_sent += 1
+
+    def _read_link(self, t: float) -> None:
+        """The robot's messages (commands of the current attempt only) and the link watch."""
+        for msg in self.link.poll(t):
+            self._link.heard(t)
+            if isinstance(msg, RetryRequest | GraspConfirmed):
+                if codec.command_scope(msg) == self.scope:
+                    self._inbox.append(msg)
+                else:
+                    # A late copy of another attempt's report (or a replay): acting on it
+                    # would lift or retract on the word of a robot that meant something else.
+                    self.ignored_commands[type(msg).__name__] += 1
+                    log.warning("t=%.2f ignored %r (scope %s)", t, msg, self.scope)
+            elif not isinstance(msg, RobotStatus):
+                log.warning("t=%.2f unexpected message from robot: %r", t, msg)
+        heartbeat_t = self.link.last_peer_heartbeat_t
+        if heartbeat_t is not None:
+            self._link.heard(heartbeat_t)
+        assert self.phase is not None
+        change = self._link.update(t, self.phase.value)
+        if change is LinkChange.LOST and self._link.current is not None:
+            self._link.current.response = self._link_loss_response()
+            log.warning("t=%.2f link lost in %s: %s", t, self.phase, self._link.current.response)
+        elif change is LinkChange.RESTORED:
+            self._on_link_restored(t)
+
+    def _link_loss_response(self) -> str:
+        if self.phase in HOLD_ON_LINK_LOSS:
+            return "hold"
+        if self.phase in LIFTING:
+            return "lift_continues"
+        return "continue"
+
+    def _on_link_restored(self, t: float) -> None:
+        """Send again what the robot may have missed while it could not hear the drone."""
+        log.info("t=%.2f link restored in %s", t, self.phase)
+        if self.phase is Phase.GROUND:
+            self._schedule(self._start(), t)  # a robot that has it ignores the repeat
+        elif self._attempt_given_up_for_link:
+            self._schedule(self._abort("link_lost"), t)
+
+    def _hold_for_link(self, t: float) -> bool:
+        """Link lost where the robot is near the ground: hold, give the attempt up when the
+        silence lasts. True while holding (the phase does nothing else this tick)."""
+        if not self._link.lost:
+            return False
+        if self._link.silent_for(t) <= self.p.link_attempt_giveup_s:
+            if self.phase is Phase.GROUND:
+                self._keep_wire_slack(t, may_reel_in=False)
+            else:
+                self._command(0.0)
+            return True
+        if self._link.current is not None:
+            self._link.current.response = "hold_then_retract"
+        self._attempt_given_up_for_link = True
+        touchdown_known = self.phase is not Phase.LOWER
+        self._retract(t, "link_lost", None if touchdown_known else self._paid)
+        return True
+
+    def _start(self) -> StartMission:
+        return StartMission(attempt=self.attempt, mission_id=self.mission_id)
+
+    def _abort(self, reason: str) -> AbortMission:
+        return AbortMission(reason=reason, mission_id=self.mission_id, attempt=self.attempt)
 
     def _schedule(self, msg: AppMessage, t: float) -> None:
         # A new command supersedes repeats of the previous one (no stale Abort after a Start).
@@ -347,6 +455,7 @@ class MissionManager:
 
     def _begin_attempt(self, t: float, reason: str) -> None:
         self.attempt += 1
+        self._attempt_given_up_for_link = False
         self.times["descent_start"].append(t)
         self._slack_start_m = None
         self._enter(t, Phase.LOWER, f"attempt {self.attempt}: {reason}")
@@ -356,6 +465,8 @@ class MissionManager:
         return self._paid - self.p.descent_speed_mps * self.load.slack_detection_lag_s
 
     def _on_lower(self, t: float) -> None:
+        if self._hold_for_link(t):
+            return
         if self._paid >= self.p.tether_length_m - self.p.length_tolerance_m:
             self._give_up(t, Outcome.NO_TOUCHDOWN, "tether run out without touchdown")
             return
@@ -372,12 +483,13 @@ class MissionManager:
 
     def _on_pay_slack(self, t: float) -> None:
         assert self._touchdown_m is not None
+        if self._hold_for_link(t):
+            return
         goal = min(self._touchdown_m + self.p.slack_payout_m, self.p.tether_length_m)
         if self._go_to_length(goal, self.p.descent_speed_mps):
-            self._schedule(StartMission(attempt=self.attempt), t)
+            self._schedule(self._start(), t)
             self._flush_outbox(t)
             self.times["start_sent"].append(t)
-            self._last_rx_t = t  # the robot gets a full link timeout to answer
             self._regaining_slack = False
             self._slack_goal_m = None
             self._enter(t, Phase.GROUND, f"slack paid, StartMission({self.attempt})")
@@ -404,22 +516,20 @@ class MissionManager:
             if isinstance(msg, RetryRequest):
                 self._retract(t, f"retry_request:{msg.reason.value}")
                 return
-        if t - self._last_rx_t > self.p.link_timeout_s:
-            self._link_lost_t = t
-            self._retract(t, "link_lost")
-            return
         if self._elapsed(t) > self.p.mission_time_limit_s:
-            self._schedule(AbortMission(reason="mission_time"), t)
+            self._schedule(self._abort("mission_time"), t)
             self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up on the ground")
+            return
+        if self._hold_for_link(t):
             return
         if self._timers.time_in_phase(t) > self.p.ground_timeout_s:
             self._retract(t, "ground_timeout")
             return
         self._keep_wire_slack(t)
 
-    def _keep_wire_slack(self, t: float) -> None:
+    def _keep_wire_slack(self, t: float, may_reel_in: bool = True) -> None:
         """A taut wire (deck falling away, robot walking off) drags the robot. Pay out until
-        slack again, then restore the full slack margin."""
+        slack again, then restore the full slack margin (without reeling in, if told so)."""
         slack = self.load.state is LoadState.SLACK
         taut = self._timers.taut_on_ground.update(t, not slack)
         if self._regaining_slack:
@@ -431,15 +541,18 @@ class MissionManager:
         elif taut:
             self._regaining_slack = True
             self._command(self.p.descent_speed_mps)
-        elif self._slack_goal_m is not None:
+        elif self._slack_goal_m is not None and (may_reel_in or self._slack_goal_m > self._paid):
             self._go_to_length(self._slack_goal_m, self.p.descent_speed_mps)
         else:
             self._command(0.0)
 
-    def _retract(self, t: float, reason: str) -> None:
+    def _retract(self, t: float, reason: str, from_m: float | None = None) -> None:
+        """Abort the attempt and reel the robot in to clear the ground (from the touchdown
+        length, or from `from_m` before any touchdown of this attempt)."""
+        self._retract_from_m = self._touchdown_m if from_m is None else from_m
         self.retries += 1
         self.retry_reasons.append(reason)
-        self._schedule(AbortMission(reason=reason), t)
+        self._schedule(self._abort(reason), t)
         self._flush_outbox(t)
         self._enter(t, Phase.RETRACT, reason)
 
@@ -476,8 +589,11 @@ class MissionManager:
             self._finish(t, Outcome.SUCCESS, "robot and target stowed")
 
     def _on_retract(self, t: float) -> None:
-        assert self._touchdown_m is not None and self._stow_m is not None
-        goal = max(self._stow_m, self._touchdown_m - self.p.retract_clearance_m)
+        assert self._retract_from_m is not None and self._stow_m is not None
+        # Not above the calibration length: there the robot hangs free of the stop, whose
+        # reaction would spoil the load check below (a retract early in the descent).
+        floor = self._stow_m + self.p.calib_payout_m
+        goal = max(floor, self._retract_from_m - self.p.retract_clearance_m)
         if not self._go_to_length(goal, self.p.lift_speed_mps):
             return
         self._timers.at_retract_length.update(t, True)  # latched: runs from the first arrival
@@ -485,14 +601,14 @@ class MissionManager:
         target_aboard = self._timers.target_aboard_after_retract.update(
             t, state is LoadState.HANGING_WITH_TARGET
         )
-        if target_aboard and not self.claimed_success:
+        if target_aboard and not self.claimed_success and self._touchdown_m is not None:
             # The robot holds the target although no grasp was confirmed (message lost).
             self.load.restart_weighing()
             self.times["grasp_confirmed"].append(t)
             self._enter(t, Phase.LIFT, "load says the target is on board")
             return
         if self._timers.robot_alone_after_retract.update(t, state is LoadState.HANGING):
-            if self._link_lost_t is not None and self._last_rx_t <= self._link_lost_t:
+            if self._link.lost:
                 self._enter(t, Phase.LINK_WAIT, "robot clear; waiting for the link")
             else:
                 self._next_attempt_or_give_up(t)
@@ -501,9 +617,7 @@ class MissionManager:
 
     def _on_link_wait(self, t: float) -> None:
         self._command(0.0)
-        assert self._link_lost_t is not None
-        if self._last_rx_t > self._link_lost_t:
-            self._link_lost_t = None
+        if not self._link.lost:
             self._next_attempt_or_give_up(t)
         elif self._timers.time_in_phase(t) > self.p.link_recover_timeout_s:
             self._give_up(t, Outcome.LINK_LOST, "link not back")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from spibot.core.constants import GRAVITY_MPS2
 from spibot.drone.phases import Outcome, Phase
@@ -26,6 +26,10 @@ class MissionSummary:
     max_line_speed_cmd_mps: float
     line_speed_limit_mps: float
     transitions: tuple[dict, ...]  # {"t", "from", "to", "reason"} per phase change
+    mission_id: int = 0  # the id every command of this mission run carried
+    link_losses: tuple[dict, ...] = ()  # LinkLossEvent.to_dict() per loss of the robot's link
+    ignored_commands: dict[str, int] = field(default_factory=dict)  # out of scope, by type
+    longest_link_silence_s: float = 0.0  # longest time nothing was heard from the robot
 
     @property
     def robot_mass_est_kg(self) -> float | None:
@@ -55,4 +59,8 @@ class MissionSummary:
             "max_line_speed_cmd_mps": self.max_line_speed_cmd_mps,
             "line_speed_limit_mps": self.line_speed_limit_mps,
             "transitions": list(self.transitions),
+            "mission_id": self.mission_id,
+            "link_losses": [dict(event) for event in self.link_losses],
+            "ignored_commands": dict(self.ignored_commands),
+            "longest_link_silence_s": self.longest_link_silence_s,
         }

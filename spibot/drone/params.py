@@ -255,7 +255,21 @@ class DroneMissionParams(ParamsModel):
         description="Ground phase without grasp or retry = retry; paper averages ~13 s (est.).",
     )
     link_timeout_s: float = Field(
-        5.0, gt=0.0, description="ArduPilot GCS failsafe default 5 s (LINK)."
+        5.0,
+        gt=0.0,
+        description="Nothing heard from the robot (HEARTBEAT 1 Hz, RobotStatus 2 Hz) this long "
+        "= link lost: hold winch and station near the ground. ArduPilot GCS failsafe default "
+        "5 s (LINK).",
+    )
+    link_attempt_giveup_s: float = Field(
+        30.0,
+        gt=0.0,
+        description="Nothing heard from the robot this long while holding for the link (lowering, "
+        "paying slack, on the ground) = give the attempt up: retract, then wait for the link "
+        "(est.). From the link_timeout_s (5 s) on the drone holds still, the robot having "
+        "stopped at its own 3 s; a SiK drop re-syncs within a few seconds (LINK), so 30 s is "
+        "many re-syncs, while costing 1/6 of the 180 s mission time; PX4's data-link loss "
+        "timeout may be set to 5-300 s (LINK).",
     )
     link_recover_timeout_s: float = Field(
         20.0, gt=0.0, description="Wait this long, robot hanging, for the link to return (est.)."
@@ -312,6 +326,8 @@ class DroneMissionParams(ParamsModel):
         for name in ("descent_speed_mps", "lift_speed_mps"):
             if getattr(self, name) > limit:
                 raise ValueError(f"{name} exceeds the winch's loaded line speed {limit:.3f} m/s")
+        if self.link_attempt_giveup_s < self.link_timeout_s:
+            raise ValueError("link_attempt_giveup_s must not be shorter than link_timeout_s")
         if self.robot_mass_min_kg >= self.robot_mass_max_kg:
             raise ValueError("robot_mass_min_kg must be below robot_mass_max_kg")
         if self.calib_payout_m < (self.calib_settle_s + self.calib_window_s) * self.lift_speed_mps:

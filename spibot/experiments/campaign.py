@@ -37,7 +37,14 @@ from typing import Any, Literal
 
 from pydantic import ConfigDict, Field, ValidationError, model_validator
 
-from spibot.config import ConfigError, ParamsModel, format_validation_error, load_model
+from spibot.config import (
+    ConfigError,
+    FieldValueError,
+    ParamsModel,
+    error_items,
+    format_validation_error,
+    load_model,
+)
 from spibot.core.planners import PLANNER_NAMES
 from spibot.experiments import stats
 from spibot.experiments.mission import MissionConfig
@@ -71,9 +78,8 @@ def deep_merge(base: dict, override: dict) -> dict:
 
 def _inner_error(error: ValidationError, prefix: str) -> str:
     parts = []
-    for item in error.errors():
-        loc = ".".join(str(p) for p in item["loc"])
-        parts.append(f"{prefix}.{loc}: {item['msg']}" if loc else f"{prefix}: {item['msg']}")
+    for loc, message in error_items(error):
+        parts.append(f"{prefix}.{loc}: {message}" if loc else f"{prefix}: {message}")
     return "; ".join(parts)
 
 
@@ -118,7 +124,7 @@ class SuiteEntry(ParamsModel):
         try:
             base = scenario_params(self.scenario, self.sea_state, self.terrain_kind)
         except ConfigError as error:
-            raise ValueError(str(error)) from None
+            raise FieldValueError("scenario", str(error)) from None
         if not self.scenario_overrides:
             return base
         if "name" in self.scenario_overrides:
@@ -140,7 +146,9 @@ class Suite(ParamsModel):
 
     name: str = Field(description="Suite name (tables, summary.json).")
     description: str = Field("", description="What the suite is for.")
-    default_n: int = Field(10, ge=1, description="Missions per planner when --n is not given.")
+    default_n: int = Field(
+        10, ge=1, le=100_000, description="Missions per planner when --n is not given."
+    )
     config: MissionConfig = Field(
         default_factory=MissionConfig,
         description="MissionConfig overrides for every entry (entries override these).",

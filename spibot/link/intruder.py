@@ -94,8 +94,10 @@ def load_intruder_file(path: Path | str) -> list[IntruderFrame]:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise IntruderFileError(f"cannot read intruder file {path}: {error}") from None
+    except OSError as error:
+        raise IntruderFileError(f"cannot read intruder file {path}: {error.strerror}") from None
+    except UnicodeDecodeError as error:
+        raise IntruderFileError(f"intruder file {path} is not UTF-8 text: {error.reason}") from None
     return parse_intruder_lines(text.splitlines(), str(path))
 
 

@@ -1,7 +1,13 @@
 """The radio's MCAP topics: every raw MAVLink frame an endpoint sent or received.
 
-`/link/<name>` (name = "robot" or "drone"): direction, message type, system/component id and
-the frame's bytes in hex, stamped with the time the endpoint handled it.
+- `/link/frames`: both sides on one topic, `FrameRecord.to_log()` = {t, side, dir ("tx" |
+  "rx"), hex, accepted, reason}: what each side made of every frame (reason is one of
+  unsigned, bad_signature, replay, v1, other, or null when accepted). A replay attack can
+  be built from it (rx frames that were accepted), and an attack read from it.
+- `/link/<name>` (name = "robot" or "drone"): direction, message type, system/component id
+  and the frame's bytes in hex.
+
+Both are stamped with the time the endpoint handled the frame.
 """
 
 from __future__ import annotations
@@ -14,9 +20,12 @@ from spibot.logs.mcap_log import McapLog
 if TYPE_CHECKING:
     from spibot.link.endpoint import FrameRecord
 
+FRAMES_TOPIC = "/link/frames"
+
 
 def log_link_frames(log: McapLog, link_name: str, frames: Iterable[FrameRecord]) -> None:
-    """Write `frames` (from `LinkEndpoint.drain_frames()`) on `/link/<link_name>`."""
+    """Write `frames` (from `LinkEndpoint.drain_frames()`) on `/link/<link_name>` and
+    `/link/frames`."""
     for frame in frames:
         log.write(
             f"/link/{link_name}",
@@ -29,3 +38,4 @@ def log_link_frames(log: McapLog, link_name: str, frames: Iterable[FrameRecord])
                 "hex": frame.data.hex(),
             },
         )
+        log.write(FRAMES_TOPIC, frame.t, frame.to_log())

@@ -73,14 +73,25 @@ def _finite(value: Any) -> Any:
     return value
 
 
-def encode_json(payload: Any) -> bytes:
-    """Strict JSON (NaN/inf become null, which JSON readers like Foxglove accept)."""
+def strict_json_text(payload: Any, indent: int | None = None) -> str:
+    """Strict JSON text (NaN/inf become null, which JSON readers like Foxglove accept).
+
+    Also for result files (report.json, summary.json): a strict reader must be able to load
+    them, and a non-finite number there means "no value".
+    """
+    separators = (",", ":") if indent is None else None
     try:
-        text = json.dumps(payload, separators=(",", ":"), allow_nan=False, default=_json_default)
+        return json.dumps(
+            payload, indent=indent, separators=separators, allow_nan=False, default=_json_default
+        )
     except ValueError:
         plain = json.loads(json.dumps(payload, default=_json_default))  # NaN survives here
-        text = json.dumps(_finite(plain), separators=(",", ":"), allow_nan=False)
-    return text.encode()
+        return json.dumps(_finite(plain), indent=indent, separators=separators, allow_nan=False)
+
+
+def encode_json(payload: Any) -> bytes:
+    """Strict compact JSON bytes of an MCAP message (see strict_json_text)."""
+    return strict_json_text(payload).encode()
 
 
 class McapLog:

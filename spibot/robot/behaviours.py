@@ -20,6 +20,9 @@ from spibot.core.grasp_check import GraspCheck, GraspCheckParams, check_grasp
 from spibot.core.mission_state import MissionState
 from spibot.core.postures import Posture, PostureParams, posture_joints
 
+# Grasp phases in which the legs are closed (or closing) on the case: nothing may open them.
+CLOSED_GRASP_PHASES = ("closing", "judging", "holding")
+
 
 class BehaviourParams(ParamsModel):
     model_config = ConfigDict(extra="forbid")
@@ -239,3 +242,21 @@ class Behaviours:
     def hold_grasp(self) -> BehaviourCommand:
         """While being reeled in with the target: keep squeezing, whatever is selected."""
         return BehaviourCommand(self.posture(Posture.GRASP), self.p.grasp_close_time_s)
+
+    @property
+    def legs_closed_on_case(self) -> bool:
+        """A closing stroke is under way or holds: opening now could drop the case."""
+        return self.grasp is not None and self.grasp.phase in CLOSED_GRASP_PHASES
+
+    def hold_still(self, last_joints: np.ndarray) -> BehaviourCommand:
+        """Link failsafe: stop walking and hold the posture the legs are in.
+
+        The stride ramps down as at any stop (the feet settle onto all six, no leg left in
+        the air), then the last joints are held. Legs closed on a case stay closed. The
+        grasp sub-sequence and the gait keep their state, so the action resumes from here.
+        """
+        if self.legs_closed_on_case:
+            return self.hold_grasp()
+        if self.gait.moving:
+            return self._walk(0.0, 0.0)
+        return BehaviourCommand(np.array(last_joints, dtype=float), self.p.posture_move_time_s)

@@ -2,8 +2,8 @@
 
 The robot owns its record's schema here; `spibot.logs` owns the file format.
 
-- `/robot/tick`: the decision (mode, action, mission state, planner record) and the motion
-  commanded from it;
+- `/robot/tick`: the decision (mode, action, mission state, planner record), the motion
+  commanded from it and whether the link failsafe held the robot;
 - `/robot/readings`: the raw device readings that tick consumed;
 - `/events` `robot_sent`: every message the robot sent except its periodic RobotStatus.
 """
@@ -38,6 +38,7 @@ def log_tick(log: McapLog, record: TickRecord) -> None:
             "omega_radps": record.omega_radps,
             "joints": record.joints,
             "grasp_phase": record.grasp_phase,
+            "link_failsafe": record.link_failsafe,
         },
     )
     log.write("/robot/readings", record.t, record.readings)

@@ -36,6 +36,7 @@ from spibot.drone.phases import TERMINAL
 DT = 0.05  # 20 Hz manager rate
 TARGET_XY = (1.0, 0.0)
 DROP_XY = (0.0, 0.0)
+MISSION_ID = 4711
 
 
 class FakeWorld:
@@ -152,21 +153,31 @@ class Attempt:
 
 @dataclass
 class FakeLinkRobot:
-    """Link and scripted robot in one: records what the drone sent, answers per the script."""
+    """Link and scripted robot in one: records what the drone sent, answers per the script.
+
+    The robot's heartbeat is heard at every poll while the link is up; its reports carry the
+    scope (mission id, attempt) of the StartMission it acts on.
+    """
 
     world: FakeWorld
     script: list[Attempt]
     outage: tuple[float, float] | None = None  # (from, to) both directions dropped
     sent: list[tuple[float, object, float]] = field(default_factory=list)  # (t, msg, paid_out)
     received: list[tuple[float, object]] = field(default_factory=list)
+    last_peer_heartbeat_t: float | None = None
+    ticks: int = 0
     _queue: list[object] = field(default_factory=list)
     _started: dict[int, float] = field(default_factory=dict)
+    _mission_id: int = 0
     _current: int | None = None
     _done: set[int] = field(default_factory=set)
     _next_status = 0.0
 
     def _up(self, t: float) -> bool:
         return self.outage is None or not (self.outage[0] <= t < self.outage[1])
+
+    def tick(self, t: float) -> None:
+        self.ticks += 1
 
     def send(self, msg: object, t: float) -> None:
         self.sent.append((t, msg, self.world.paid_out))
@@ -175,29 +186,31 @@ class FakeLinkRobot:
         if isinstance(msg, StartMission) and msg.attempt not in self._started:
             self._started[msg.attempt] = t
             self._current = msg.attempt
-        elif isinstance(msg, AbortMission):
-            self._current = None
-            self.world.holding_target = False
+            self._mission_id = msg.mission_id
+        elif isinstance(msg, AbortMission) and msg.attempt == self._current:
+            self._current = None  # a robot holding the case keeps it (as the runtime does)
 
     def poll(self, t: float) -> list[object]:
         if self._current is not None and self._current not in self._done:
             n = self._current
             plan = self.script[min(n, len(self.script)) - 1]
+            scope = (self._mission_id, n)
             if t - self._started[n] >= plan.after_s:
                 self._done.add(n)
                 if plan.action == "retry":
-                    self._queue.append(RetryRequest(reason=RetryReason.UNSTABLE))
+                    self._queue.append(RetryRequest(RetryReason.UNSTABLE, *scope))
                 elif plan.action == "grasp":
                     self.world.holding_target = True
-                    self._queue.append(GraspConfirmed())
+                    self._queue.append(GraspConfirmed(*scope))
                 elif plan.action == "false_grasp":
-                    self._queue.append(GraspConfirmed())
+                    self._queue.append(GraspConfirmed(*scope))
         if t >= self._next_status:
             self._next_status = t + 0.5
             self._queue.append(RobotStatus(action="idle", load_state="?", tilt_rad=0.0))
         out, self._queue = self._queue, []
         if not self._up(t):
             return []
+        self.last_peer_heartbeat_t = t
         self.received.extend((t, m) for m in out)
         return out
 
@@ -213,6 +226,7 @@ def run(
     until: float = 400.0,
     on_tick=None,
     physical_check: bool = True,
+    mission_id: int | None = MISSION_ID,
     **world_kwargs,
 ):
     world = FakeWorld(np.random.default_rng(seed), **world_kwargs)
@@ -226,6 +240,7 @@ def run(
         drop_xy=DROP_XY,
         params=params,
         target_world_xy=lambda t: TARGET_XY,
+        mission_id=mission_id,
     )
     trace: list[tuple[float, str, float]] = []
     t = 0.0
@@ -374,19 +389,84 @@ def _start_time(script, **kw) -> float:
     return link.of_type(StartMission)[0][0]
 
 
-def test_link_loss_on_ground_reels_in_then_retries_when_link_returns():
+def _goals(seen: list) -> callable:
+    return lambda t, world, mgr: seen.append((t, world.goal.copy()))
+
+
+def _paid_between(trace, t0: float, t1: float) -> list[float]:
+    return [paid for t, _, paid in trace if t0 <= t <= t1]
+
+
+def test_a_short_link_loss_on_the_ground_holds_winch_and_station_then_resumes():
     t_start = _start_time([Attempt("grasp", 8.0)])
-    outage = (t_start + 2.0, t_start + 30.0)
-    mgr, world, link, _ = run([Attempt("idle"), Attempt("grasp", 6.0)], outage=outage)
+    outage = (t_start + 2.0, t_start + 15.0)
+    goals: list = []
+    # The robot's grasp comes after the outage: the drone must still be waiting for it.
+    mgr, world, link, trace = run([Attempt("grasp", 18.0)], outage=outage, on_tick=_goals(goals))
+    s = mgr.summary()
+    assert s.outcome is Outcome.SUCCESS and s.attempts == 1 and s.retries == 0
+    (event,) = s.link_losses
+    assert event["t_last_heard"] == pytest.approx(outage[0] - DT)  # the last poll before it
+    assert event["t_lost"] - event["t_last_heard"] == pytest.approx(5.0, abs=2 * DT)
+    assert event["state_lost"] == "ground" and event["response"] == "hold"
+    assert event["t_restored"] == pytest.approx(outage[1], abs=2 * DT)
+    held = _paid_between(trace, event["t_lost"], event["t_restored"] - DT)
+    assert max(held) - min(held) < 1e-9  # the winch stood still
+    held_goals = [g for t, g in goals if event["t_lost"] <= t < event["t_restored"]]
+    assert all(np.allclose(g, held_goals[0]) for g in held_goals)  # station held
+    # The start is sent again when the robot is heard: one that missed it starts now.
+    again = [t for t, m, _ in link.of_type(StartMission) if t >= event["t_restored"]]
+    assert again and all(m.attempt == 1 for _, m, _ in link.of_type(StartMission))
+
+
+def test_a_long_link_loss_on_the_ground_gives_the_attempt_up_and_retries_when_it_returns():
+    t_start = _start_time([Attempt("grasp", 8.0)])
+    outage = (t_start + 2.0, t_start + 60.0)
+    mgr, world, link, trace = run([Attempt("idle"), Attempt("grasp", 6.0)], outage=outage)
     s = mgr.summary()
     assert s.retry_reasons == ("link_lost",)
-    last_rx = max(t for t, _ in link.received if t < outage[1])
+    last_rx = s.link_losses[0]["t_last_heard"]
     t_retract = next(tr["t"] for tr in s.transitions if tr["to"] == "retract")
-    assert 5.0 < t_retract - last_rx < 5.0 + 2 * DT
-    assert "link_wait" in [tr["to"] for tr in s.transitions]
+    giveup = mgr.p.link_attempt_giveup_s
+    assert giveup < t_retract - last_rx < giveup + 2 * DT
+    held = _paid_between(trace, last_rx + mgr.p.link_timeout_s + DT, t_retract - DT)
+    assert max(held) - min(held) < 1e-9
+    phases = [tr["to"] for tr in s.transitions]
+    assert phases[phases.index("retract") :][:4] == ["retract", "link_wait", "reposition", "lower"]
+    (event,) = s.link_losses
+    assert event["response"] == "hold_then_retract" and event["state_restored"] == "link_wait"
+    # The abort of the given-up attempt is sent again once the robot can hear it.
+    aborts = [(t, m) for t, m, _ in link.of_type(AbortMission) if t >= event["t_restored"]]
+    assert aborts and {(m.reason, m.attempt) for _, m in aborts} == {("link_lost", 1)}
     t_second = min(t for t, m, _ in link.of_type(StartMission) if m.attempt == 2)
     assert t_second > outage[1]
     assert s.outcome is Outcome.SUCCESS and s.claimed_success
+
+
+def test_a_link_loss_during_the_lift_does_not_stop_it():
+    _, _, first, _ = run([Attempt("grasp", 8.0)])
+    t_grasp = next(t for t, m in first.received if isinstance(m, GraspConfirmed))
+    mgr, world, link, _ = run([Attempt("grasp", 8.0)], outage=(t_grasp + 1.0, 1e9))
+    s = mgr.summary()
+    assert s.outcome is Outcome.SUCCESS and s.claimed_success and s.retries == 0
+    assert world.holding_target and world.paid_out < 0.02
+    (event,) = s.link_losses
+    assert event["state_lost"] == "lift" and event["response"] == "lift_continues"
+    assert event["t_restored"] is None
+
+
+def test_a_link_loss_while_lowering_holds_the_robot_in_the_air():
+    _, _, _, first = run([Attempt("grasp", 8.0)])
+    t_lower = next(t for t, phase, _ in first if phase == "lower")
+    outage = (t_lower + 5.0, t_lower + 20.0)
+    mgr, world, link, trace = run([Attempt("grasp", 8.0)], outage=outage)
+    s = mgr.summary()
+    (event,) = s.link_losses
+    assert event["state_lost"] == "lower" and event["response"] == "hold"
+    held = _paid_between(trace, event["t_lost"], event["t_restored"] - DT)
+    assert max(held) - min(held) < 1e-9
+    assert min(t for t, m, _ in link.of_type(StartMission)) > outage[1]
+    assert s.outcome is Outcome.SUCCESS and s.attempts == 1
 
 
 def test_permanent_link_loss_aborts_and_stows():
@@ -403,6 +483,102 @@ def test_lost_grasp_message_but_load_shows_target_is_verified():
     s = mgr.summary()
     assert s.retry_reasons == ("link_lost",) and s.outcome is Outcome.SUCCESS
     assert s.claimed_success and world.holding_target and s.attempts == 1
+
+
+def test_a_long_link_loss_while_lowering_reels_the_robot_up_and_waits_for_the_link():
+    _, _, _, first = run([Attempt("grasp", 8.0)])
+    t_lower = next(t for t, phase, _ in first if phase == "lower")
+    outage = (t_lower + 5.0, t_lower + 60.0)
+    mgr, world, link, trace = run([Attempt("grasp", 8.0)], outage=outage)
+    s = mgr.summary()
+    (event,) = s.link_losses
+    assert event["state_lost"] == "lower" and event["response"] == "hold_then_retract"
+    (retract,) = [tr for tr in s.transitions if tr["to"] == "retract"]
+    paid_at_giveup = next(paid for t, _, paid in trace if t >= retract["t"])
+    clear = min(paid for t, _, paid in trace if retract["t"] <= t < outage[1])
+    # 1 m up, but not into the stop: the robot must hang free for the load check
+    goal = max(mgr.p.calib_payout_m, paid_at_giveup - mgr.p.retract_clearance_m)
+    assert clear == pytest.approx(goal, abs=0.02)
+    phases = [tr["to"] for tr in s.transitions]
+    assert phases[phases.index("retract") :][:4] == ["retract", "link_wait", "reposition", "lower"]
+    assert s.outcome is Outcome.SUCCESS and s.attempts == 2
+
+
+# --- command scope, heartbeat ------------------------------------------------------------------
+
+
+def test_every_command_carries_the_mission_id_and_the_attempt_under_way():
+    mgr, world, link, _ = run([Attempt("retry", 5.0), Attempt("grasp", 8.0)])
+    assert mgr.mission_id == MISSION_ID
+    starts = [m for _, m, _ in link.of_type(StartMission)]
+    aborts = [m for _, m, _ in link.of_type(AbortMission)]
+    assert {(m.mission_id, m.attempt) for m in starts} == {(MISSION_ID, 1), (MISSION_ID, 2)}
+    assert {(m.mission_id, m.attempt, m.reason) for m in aborts} == {
+        (MISSION_ID, 1, "retry_request:unstable")
+    }
+    assert mgr.summary().to_dict()["mission_id"] == MISSION_ID
+
+
+def test_without_a_mission_id_the_drone_draws_a_random_one():
+    world = FakeWorld(np.random.default_rng(0))
+    ids = {
+        MissionManager(
+            world, world, FakeDetector(world), FakeLinkRobot(world, []), DROP_XY
+        ).mission_id
+        for _ in range(3)
+    }
+    assert len(ids) == 3 and all(1 <= i < 2**24 for i in ids)
+
+
+def test_the_drone_ticks_its_link_every_step():
+    mgr, world, link, trace = run([Attempt("grasp", 8.0)])
+    assert link.ticks == len(trace)
+
+
+def _inject(at_s: float, *messages):
+    """An on_tick hook: the messages arrive at_s after the first StartMission was sent."""
+    state = {"done": False}
+
+    def hook(t, world, mgr):
+        starts = mgr.times["start_sent"]
+        if starts and not state["done"] and t >= starts[-1] + at_s:
+            mgr.link._queue.extend(messages)
+            state["done"] = True
+
+    return hook
+
+
+def test_reports_of_another_mission_or_attempt_are_ignored_and_counted():
+    stale = (
+        GraspConfirmed(815, 1),  # another mission
+        GraspConfirmed(MISSION_ID, 0),  # unscoped / no attempt
+        RetryRequest(RetryReason.UNSTABLE, MISSION_ID, 2),  # an attempt not begun
+        GraspConfirmed(),
+    )
+    mgr, world, link, _ = run([Attempt("grasp", 8.0)], on_tick=_inject(2.0, *stale))
+    s = mgr.summary()
+    assert s.ignored_commands == {"RetryRequest": 1, "GraspConfirmed": 3}
+    t_grasp = next(t for t, m in link.received if m == GraspConfirmed(MISSION_ID, 1))
+    assert s.times["grasp_confirmed"] == (t_grasp,)  # only the robot's real report lifted
+    assert s.outcome is Outcome.SUCCESS and s.attempts == 1 and s.retries == 0
+
+
+def test_a_late_grasp_confirmation_of_the_previous_attempt_does_not_lift():
+    late = GraspConfirmed(MISSION_ID, 1)
+    hook = _inject(0.5, late)
+
+    def second_ground_only(t, world, mgr):
+        if mgr.attempt == 2:
+            hook(t, world, mgr)
+
+    mgr, world, link, _ = run(
+        [Attempt("retry", 5.0), Attempt("grasp", 8.0)], on_tick=second_ground_only
+    )
+    s = mgr.summary()
+    assert s.ignored_commands["GraspConfirmed"] == 1
+    t_second_start = s.times["start_sent"][-1]
+    assert s.times["grasp_confirmed"][0] > t_second_start + 8.0 - 2 * DT
+    assert s.outcome is Outcome.SUCCESS and s.attempts == 2
 
 
 # --- ground phase slack, faults ---------------------------------------------------------------

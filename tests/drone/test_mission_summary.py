@@ -27,6 +27,10 @@ REPORT_KEYS = [
     "max_line_speed_cmd_mps",
     "line_speed_limit_mps",
     "transitions",
+    "mission_id",
+    "link_losses",
+    "ignored_commands",
+    "longest_link_silence_s",
 ]
 
 

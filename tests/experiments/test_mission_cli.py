@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+from pymavlink.dialects.v20 import common as mavlink2
 from typer.testing import CliRunner
 
 from spibot.cli import app
@@ -49,6 +50,53 @@ def test_mission_command_writes_report_pictures_and_log(tmp_path):
         assert (out / name).stat().st_size > 1000
     topics = {topic for topic, _, _ in read_log(out / "log.mcap")}
     assert {"/robot/tick", "/robot/readings", "/truth", "/link/robot", "/events"} <= topics
+    assert {"/link/drone", "/link/frames"} <= topics
+    link = report["link"]
+    assert list(link)[:5] == ["channel", "robot_endpoint", "drone_endpoint", "robot", "drone"]
+    for side in ("robot", "drone"):
+        assert set(link[side]) == {
+            "frames_accepted",
+            "rejected_unsigned",
+            "rejected_bad_signature",
+            "rejected_replay",
+            "rejected_v1",
+            "rejected_other",
+            "heartbeats_received",
+            "link_losses",
+        }
+        assert link[side]["frames_accepted"] > 0
+
+
+def test_mission_with_a_key_file_and_an_intruder(tmp_path):
+    # The key file's .state keeps the signing timestamps from one run to the next: a second
+    # run with the same key signs above the first, so none of its genuine frames look replayed.
+    cfg = tmp_path / "short.yaml"
+    cfg.write_text("max_sim_time_s: 20\n")
+    key = tmp_path / "link.key"
+    assert runner.invoke(app, ["keygen", "--out", str(key)]).exit_code == 0
+    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=191)  # the drone's address
+    start = mavlink2.MAVLink_command_long_message(2, 25, 31010, 0, 1, 0, 0, 0, 0, 0, 0)
+    unsigned_start = start.pack(mav).hex()
+    intruder = tmp_path / "intruder.jsonl"
+    intruder.write_text(f'{{"t": 5.0, "to": "robot", "hex": "{unsigned_start}"}}\n\n')
+    reports = []
+    for run, extra in enumerate(([], ["--intruder", str(intruder)])):
+        out = tmp_path / f"run{run}"
+        args = ["mission", "--scenario", "flat", "--seed", "2", "--out", str(out)]
+        args += ["--config", str(cfg), "--link-key", str(key), *extra]
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+        reports.append(json.loads((out / "report.json").read_text()))
+        assert (tmp_path / "link.key.state").exists()  # saved at the mission's end
+    first, second = reports
+    assert second["actions"] == first["actions"]
+    for side in ("robot", "drone"):
+        assert second["link"][side]["rejected_replay"] == 0
+        assert second["link"][side]["frames_accepted"] == first["link"][side]["frames_accepted"]
+    assert first["link"]["robot"]["rejected_unsigned"] == 0
+    assert second["link"]["robot"]["rejected_unsigned"] == 1
+    injected = second["link"]["channel"]["drone_to_robot"]["bytes_injected"]
+    assert injected == len(unsigned_start) // 2
 
 
 def test_log_of_a_killed_mission_is_readable(tmp_path):

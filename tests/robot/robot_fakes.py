@@ -5,7 +5,8 @@ body tilt, joints blocked by a case); each fake device implements one protocol o
 `spibot.devices` and stamps its readings with the world's clock. Readings carry a little
 seeded noise because the estimator's health checks treat identical samples as a stuck sensor.
 `FakeLink` stands in for the MAVLink endpoint: the test queues drone messages, the runtime
-polls them, and everything it sends is recorded. `FakeRadioPort.pair()` joins two real
+polls them, and everything it sends is recorded; the drone's heartbeat is heard at every poll
+unless the test makes the link `silent` (then everything in both directions is lost). `FakeRadioPort.pair()` joins two real
 endpoints when the MAVLink path itself is under test.
 """
 
@@ -144,18 +145,29 @@ class FakeLink:
     def __init__(self) -> None:
         self.inbox: list[AppMessage] = []
         self.sent: list[tuple[float, AppMessage]] = []
+        self.texts: list[tuple[float, str]] = []
+        self.lost: list[tuple[float, AppMessage]] = []  # sent while silent: never arrived
         self.ticks = 0
+        self.silent = False
+        self.last_peer_heartbeat_t: float | None = None
 
     def deliver(self, *messages: AppMessage) -> None:
         """Hand these to the runtime at its next poll."""
         self.inbox.extend(messages)
 
     def send(self, msg: AppMessage, t: float) -> object:
-        self.sent.append((t, msg))
+        (self.lost if self.silent else self.sent).append((t, msg))
         return None
+
+    def send_text(self, text: str, t: float) -> None:
+        if not self.silent:
+            self.texts.append((t, text))
 
     def poll(self, t: float) -> list[AppMessage]:
         messages, self.inbox = self.inbox, []
+        if self.silent:
+            return []
+        self.last_peer_heartbeat_t = t
         return messages
 
     def tick(self, t: float) -> None:

@@ -186,3 +186,43 @@ def test_hold_grasp_keeps_the_legs_closed():
     assert np.allclose(command.joints, GRASP)
     assert command.move_time_s == P.grasp_close_time_s
     assert (command.v_mps, command.omega_radps) == (0.0, 0.0)
+
+
+# --- link failsafe: hold still ----------------------------------------------------------------
+
+
+def test_hold_still_ramps_the_stride_down_then_holds_the_last_joints():
+    behaviours = Behaviours()
+    commands = walk(behaviours, Action.APPROACHING, landed(0.0), 2.0)
+    assert commands[-1].v_mps > 0.15
+    last = commands[-1].joints
+    held = []
+    for _ in range(round(1.0 / TICK_S)):
+        command = behaviours.hold_still(last)
+        held.append(command)
+        last = command.joints
+    speeds = [c.v_mps for c in held]
+    assert all(b <= a + 1e-12 for a, b in zip(speeds, speeds[1:], strict=False))  # no speed-up
+    ramp_ticks = round(P.gait.ramp_time_s / TICK_S)
+    assert all(c.v_mps == 0.0 and c.omega_radps == 0.0 for c in held[ramp_ticks + 1 :])
+    still = [c.joints for c in held[ramp_ticks + 1 :]]
+    assert all(np.allclose(j, still[0]) for j in still)  # standing, not marching in place
+    assert np.allclose(still[0][1::2], P.gait.stance_lift_rad)  # every foot down
+
+
+def test_hold_still_keeps_closed_legs_closed():
+    behaviours = Behaviours()
+    run_grasp(behaviours, measured_on_case(-0.6), 0.6)  # settle 0.3 s, then closing
+    assert behaviours.grasp is not None and behaviours.grasp.phase == "closing"
+    assert behaviours.legs_closed_on_case
+    command = behaviours.hold_still(OPEN)  # whatever was commanded last
+    assert np.allclose(command.joints, GRASP) and command.v_mps == 0.0
+
+
+def test_hold_still_in_the_open_stance_over_the_case_stays_open():
+    behaviours = Behaviours()
+    commands = run_grasp(behaviours, measured_on_case(-0.6), 0.1)  # still settling
+    assert behaviours.grasp is not None and behaviours.grasp.phase == "settle"
+    assert not behaviours.legs_closed_on_case
+    command = behaviours.hold_still(commands[-1].joints)
+    assert np.allclose(command.joints, OPEN) and command.v_mps == 0.0

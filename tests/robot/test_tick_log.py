@@ -46,6 +46,7 @@ def test_tick_readings_sent_events_and_frames_round_trip(tmp_path):
         "omega_radps",
         "joints",
         "grasp_phase",
+        "link_failsafe",
     ]
     assert tick["action"] == "approaching" and tick["grasp_phase"] is None
     assert messages["/robot/readings"][1]["ranges"] == [["front", 1.0, 0.8]]

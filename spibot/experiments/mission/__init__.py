@@ -8,12 +8,14 @@ the drone believe; their belief is reported beside it as `claimed_success`.
 
 Modules, in the order a mission uses them:
 - `config`: `MissionConfig`, the `--config` YAML;
-- `rig`: the world and both programs wired together (`build_rig`, `MissionRig.advance`);
+- `rig`: the world and both programs wired together (`build_rig`, `MissionRig.advance`),
+  signing with a key file or a seeded key, an intruder's frames scheduled on the radio;
 - `runner`: `run_mission` and its loop;
 - `recorder`: timeline, trajectory, estimate, messages, switches, tick by tick;
 - `mission_log`: the MCAP log of a mission (robot and link topics shared with the robot);
 - `hooks`: progress, video and test callbacks;
 - `judge`: `SuccessJudge`, the ground-truth success rule and failure reason;
+- `link_report`: the report's `link` block (per-side verdicts, link-loss events);
 - `report`: `MissionReport`, whose `to_dict()` is report.json.
 """
 

@@ -1,7 +1,8 @@
 """The simulated mission's MCAP log (`spibot mission --out`), or none at all.
 
-The robot's topics and the link frames are written by the same helpers as on the real robot
-(spibot.robot.tick_log, spibot.logs.link_topics); the simulation adds, at the trajectory
+The robot's topics and the link frames (`/link/frames` with every verdict, `/link/robot`,
+`/link/drone`) are written by the same helpers as on the real robot (spibot.robot.tick_log,
+spibot.logs.link_topics); the simulation adds, at the trajectory
 rate, `/truth` (ground truth), `/robot/estimator` (the estimator's full status) and
 `/drone/state`. Without a path every method only drains the link frames.
 """

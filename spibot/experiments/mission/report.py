@@ -116,7 +116,7 @@ def build_report(
         truth_final=_final_truth(verdict, recorder),
         robot_events=recorder.robot_events,
         drone=drone.to_dict(),
-        link=rig.link_stats(),
+        link=rig.link_stats(drone),
         perception=dict(world.detector.counts),
         episode=_episode(spec),
         sim_time_s=round(t_end, 3),

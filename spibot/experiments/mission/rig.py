@@ -7,6 +7,7 @@ over a simulated SiK radio that carries real MAVLink 2 frames.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,8 +15,11 @@ import numpy as np
 from spibot.core.planners import make_planner
 from spibot.drone.mission_manager import MissionManager
 from spibot.experiments.mission.config import MissionConfig
+from spibot.experiments.mission.link_report import link_block
+from spibot.link import codec
 from spibot.link.endpoint import LinkEndpoint
-from spibot.link.keys import ephemeral_key
+from spibot.link.intruder import IntruderFrame, schedule_intruder
+from spibot.link.keys import LinkKey, ephemeral_key
 from spibot.link.signing import sim_clock
 from spibot.link.sik_channel import SikChannel
 from spibot.robot.devices import RobotDevices
@@ -63,22 +67,39 @@ class MissionRig:
         """Both link endpoints, by the name their MCAP topic uses."""
         return (("robot", self.robot_link), ("drone", self.drone_link))
 
-    def link_stats(self) -> dict:
-        """Counters of the radio channel and of both endpoints (for the report)."""
-        return {
-            "channel": self.channel.stats,
-            "robot_endpoint": self.robot_link.stats,
-            "drone_endpoint": self.drone_link.stats,
-        }
+    def link_stats(self, drone_summary: object = None) -> dict:
+        """The report's `link` block (spibot.experiments.mission.link_report).
+
+        `drone_summary`: the drone's MissionSummary, whose link losses the block repeats.
+        """
+        return link_block(self.channel, self.robot_link, self.drone_link, self.robot, drone_summary)
+
+    def close(self) -> None:
+        """At mission end: both endpoints save their signing state (a key file's .state)."""
+        self.robot_link.close()
+        self.drone_link.close()
 
 
-def build_rig(spec: EpisodeSpec, config: MissionConfig, planner: str) -> MissionRig:
-    """Assemble the world of `spec` and both programs configured by `config`."""
+def build_rig(
+    spec: EpisodeSpec,
+    config: MissionConfig,
+    planner: str,
+    key: LinkKey | None = None,
+    intruder: Iterable[IntruderFrame] | None = None,
+) -> MissionRig:
+    """Assemble the world of `spec` and both programs configured by `config`.
+
+    `key`: the signing key both ends share (default: one drawn from the link seed);
+    `intruder`: raw frames a third radio injects into the channel (spibot.link.intruder).
+    """
     world = SimWorld(spec, config.world)
     channel = SikChannel(config.link, spec.seeds.link)
-    # A mission without a key file gets a key of its own, drawn from the link seed: the run
-    # stays reproducible, and in simulation the key guards nothing real.
-    key = ephemeral_key(np.random.default_rng([spec.seeds.link, 0x51C]))
+    if intruder is not None:
+        schedule_intruder(channel, intruder)  # consumes no random draw of the channel
+    if key is None:
+        # A mission without a key file gets a key of its own, drawn from the link seed: the
+        # run stays reproducible, and in simulation the key guards nothing real.
+        key = ephemeral_key(np.random.default_rng([spec.seeds.link, 0x51C]))
     clock = sim_clock(lambda: channel.now)
     robot_link = LinkEndpoint(channel.robot_port, "robot", key=key, clock=clock)
     drone_link = LinkEndpoint(channel.drone_port, "drone", key=key, clock=clock)
@@ -106,5 +127,7 @@ def build_rig(spec: EpisodeSpec, config: MissionConfig, planner: str) -> Mission
         config.drone,
         target_world_xy=lambda t: target_guess,
         target_xy_hint=target_guess,
+        # seeded, so the same seed signs the same command bytes (and replays stay replays)
+        mission_id=codec.new_mission_id(np.random.default_rng([spec.seeds.link, 0x1D])),
     )
     return MissionRig(world, channel, robot_link, drone_link, robot, drone)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,6 +14,8 @@ from spibot.experiments.mission.mission_log import MissionLog
 from spibot.experiments.mission.recorder import MissionRecorder
 from spibot.experiments.mission.report import MissionReport, build_report
 from spibot.experiments.mission.rig import MissionRig, build_rig
+from spibot.link.intruder import IntruderFrame
+from spibot.link.keys import LinkKey
 from spibot.robot.runtime import TickRecord
 from spibot.sim.world import SimulationDiverged, SimWorld
 from spibot.world.scenarios import EpisodeSpec, sample_episode
@@ -65,12 +67,18 @@ def run_mission(
     frame_period_s: float = 0.1,
     spec: EpisodeSpec | None = None,
     on_step: Callable[[SimWorld, TickRecord], None] | None = None,
+    key: LinkKey | None = None,
+    intruder: Iterable[IntruderFrame] | None = None,
 ) -> MissionResult:
-    """Run one mission; returns the report dict (see docs/mission.md for its keys)."""
+    """Run one mission; returns the report dict (see docs/mission.md for its keys).
+
+    `key`: the link's signing key (`spibot.link.keys.load_key`; default: one made for the run
+    from the seed); `intruder`: frames a third radio injects (`spibot.link.intruder`).
+    """
     cfg = config or MissionConfig()
     spec = spec or sample_episode(scenario, seed)
     wall0 = time.perf_counter()
-    rig = build_rig(spec, cfg, planner)
+    rig = build_rig(spec, cfg, planner, key=key, intruder=intruder)
     recorder = MissionRecorder(cfg.trajectory_rate_hz)
     hooks = MissionHooks(on_tick, frame_callback, frame_period_s, on_step)
     judge = SuccessJudge(cfg.success_lift_m, cfg.success_hold_s, cfg.reeled_in_m)
@@ -78,6 +86,7 @@ def run_mission(
     try:
         log.mission_start(spec, planner)
         t_end, diverged = _fly(rig, recorder, log, hooks, cfg.max_sim_time_s)
+        rig.close()  # the mission's link is over: save the signing state now
         summary = rig.drone.summary()  # nothing changes it while the judge watches
         verdict = judge.judge(rig.world, summary.outcome, diverged)
         report = build_report(
@@ -93,4 +102,5 @@ def run_mission(
         log.mission_end(t_end, verdict.success, report.claimed_success)
         return MissionResult(report=report.to_dict(), world=rig.world, mission_report=report)
     finally:
+        rig.close()  # again if the loop raised (a no-op when nothing changed since)
         log.close()
