@@ -23,9 +23,17 @@ class Dwell:
             self._since = t
         return t - self._since >= self.duration_s
 
+    def has_held(self, t: float) -> bool:
+        """`update`'s answer at a later `t` without a new reading of the condition."""
+        return self._since is not None and t - self._since >= self.duration_s
+
     def held_for(self, t: float) -> float:
         """Seconds the condition has held at `t` (0 while it does not)."""
         return 0.0 if self._since is None else t - self._since
 
     def reset(self) -> None:
         self._since = None
+
+    def restart(self, t: float) -> None:
+        """The condition holds from `t` on (whether or not it held before)."""
+        self._since = t

@@ -427,7 +427,7 @@ class RobotRuntime:
         if self._t_status is not None and t - self._t_status < self.p.status_period_s:
             return
         self._t_status = t
-        tilt = float(self.estimator.tilt.status(t).get("tilt_rad", 0.0))
+        tilt = self.estimator.tilt.tilt_rad
         if self.link_failsafe:
             label = LINK_FAILSAFE_LABEL
         elif self.mode == Mode.RETRIEVING:

@@ -14,6 +14,7 @@ from enum import StrEnum
 from pydantic import ConfigDict, Field
 
 from spibot.config import ParamsModel
+from spibot.core.dwell import Dwell
 from spibot.core.estimation.target_tracker import PoseLike, TargetTracker, TrackerParams
 from spibot.core.estimation.tether_load import (
     FallbackParams,
@@ -115,7 +116,7 @@ class MissionStateEstimator:
         self.mission_started = False
         self.ground_contact = False
         self.contact_source = "none"
-        self._t_not_slack: float | None = None
+        self._load_not_slack = Dwell(self.p.liftoff_confirm_s)  # on the ground, = lifted off
         self._unstable_latched = False
         self.grasp_failed = False  # this attempt's grasp failed: part of s_u until the next start
         self._lift_expected = False
@@ -123,7 +124,7 @@ class MissionStateEstimator:
         self._omega = 0.0
         self._t_imu: float | None = None
         self._imu_last: tuple | None = None
-        self._imu_same_since: float | None = None
+        self._imu_repeating = Dwell(self.p.imu_stuck_s)  # identical consecutive samples
         self._t_now: float | None = None
         self.events: list[tuple[float, str]] = []
         self.attempt = 0
@@ -148,11 +149,7 @@ class MissionStateEstimator:
     def on_imu(self, i: ImuReading) -> None:
         self._note(i.t)
         sample = (*i.accel_mps2, *i.gyro_radps)
-        if sample == self._imu_last:
-            if self._imu_same_since is None:
-                self._imu_same_since = i.t
-        else:
-            self._imu_same_since = None
+        self._imu_repeating.update(i.t, sample == self._imu_last)
         self._imu_last = sample
         self._t_imu = i.t
         self.tilt.on_imu(i)
@@ -247,15 +244,12 @@ class MissionStateEstimator:
             self.contact_source = "fallback"
             slack = fb_landed
         if slack:
-            self._t_not_slack = None
+            self._load_not_slack.reset()
             self._set_contact(True)
         elif self.ground_contact:
-            if self._t_not_slack is None:
-                self._t_not_slack = t
-            if t - self._t_not_slack >= self.p.liftoff_confirm_s or (
-                self.contact_source == "fallback" and not fb_landed
-            ):
-                self._t_not_slack = None
+            not_slack_long_enough = self._load_not_slack.update(t, True)
+            if not_slack_long_enough or (self.contact_source == "fallback" and not fb_landed):
+                self._load_not_slack.reset()
                 self._set_contact(False)
         if self.ground_contact:
             self.tracker.advance(t)
@@ -293,7 +287,7 @@ class MissionStateEstimator:
     def imu_health(self, t: float) -> str:
         if self._t_imu is None or t - self._t_imu > self.p.tilt.stale_after_s:
             return "dead"
-        if self._imu_same_since is not None and t - self._imu_same_since >= self.p.imu_stuck_s:
+        if self._imu_repeating.has_held(t):
             return "stuck"
         return "ok"
 

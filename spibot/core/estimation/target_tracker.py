@@ -22,6 +22,7 @@ from pydantic import ConfigDict, Field
 
 from spibot.config import ParamsModel
 from spibot.core.angles import wrap_angle
+from spibot.core.dwell import Dwell
 
 
 class PoseLike(Protocol):
@@ -137,7 +138,9 @@ class TargetTracker:
         self._omega_cmd = 0.0
         self._gyro: float | None = None
         self._t_gyro: float | None = None
-        self._t_still_since: float | None = t
+        # Gyro bias is learnt only while the gait is stopped; a fresh start counts as stopped.
+        self._commanded_still = Dwell(self.p.still_settle_s)
+        self._commanded_still.restart(t)
         self._walked_since_update = 0.0
         self.travel_m = 0.0  # cumulative signed forward travel (m)
         self._started = False
@@ -180,17 +183,15 @@ class TargetTracker:
     def on_motion_command(self, t: float, v_mps: float, omega_radps: float) -> None:
         self.advance(t)
         self._v, self._omega_cmd = float(v_mps), float(omega_radps)
-        if abs(self._v) > 1e-6 or abs(self._omega_cmd) > 1e-6:
-            self._t_still_since = None
-        elif self._t_still_since is None:
-            self._t_still_since = t
+        moving = abs(self._v) > 1e-6 or abs(self._omega_cmd) > 1e-6
+        self._commanded_still.update(t, not moving)
 
     def on_yaw_rate(self, t: float, rate_radps: float, learn_bias: bool = True) -> None:
         """Gyro rate about the vertical (rad/s), as measured (bias is removed here)."""
         self.advance(t)
         dt = 0.0 if self._t_gyro is None else max(t - self._t_gyro, 0.0)
         self._gyro, self._t_gyro = float(rate_radps), t
-        still = self._t_still_since is not None and t - self._t_still_since >= self.p.still_settle_s
+        still = self._commanded_still.has_held(t)
         if learn_bias and still and abs(rate_radps - self.gyro_bias) < self.p.still_max_rate_radps:
             alpha = min(1.0, min(dt, self.p.gyro_timeout_s) / self.p.bias_tau_s)
             self.gyro_bias += alpha * (rate_radps - self.gyro_bias)

@@ -20,6 +20,7 @@ from pydantic import ConfigDict, Field
 
 from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.dwell import Dwell
 from spibot.core.load_state import LoadState
 from spibot.devices import ForceReading, ImuReading
 
@@ -127,7 +128,7 @@ class TetherLoadClassifier:
         self._t_prev: float | None = None
         self._t_first: float | None = None
         self._t_last: float | None = None
-        self._same_since: float | None = None
+        self._same_code = Dwell(self.p.stuck_after_s)  # the ADC repeating one code
         self._last_code: int | None = None
         self._inrange: deque[bool] = deque(maxlen=self.p.range_window)
         self.n_readings = 0
@@ -147,11 +148,7 @@ class TetherLoadClassifier:
         self.note_time(t)
         self._t_last = t
         self.n_readings += 1
-        if c == self._last_code:
-            if self._same_since is None:
-                self._same_since = t
-        else:
-            self._same_since = None
+        self._same_code.update(t, c == self._last_code)
         self._last_code = c
         ok = p.adc_min_counts <= c <= p.adc_max_counts
         self._inrange.append(ok)
@@ -243,10 +240,9 @@ class TetherLoadClassifier:
         if self._inrange and sum(1 for ok in self._inrange if not ok) * 2 >= len(self._inrange):
             return ForceHealth.OUT_OF_RANGE
         if (
-            self._same_since is not None
+            self._same_code.has_held(t)
             and self._last_code is not None
             and self._last_code > p.stuck_min_counts
-            and t - self._same_since >= p.stuck_after_s
         ):
             return ForceHealth.STUCK
         if self.calibration_failed:
@@ -313,11 +309,12 @@ class GroundContactFallback:
     def reset(self) -> None:
         self.landed = False
         self._ranges: dict[str, deque[tuple[float, float]]] = {}
-        self._t_long_since: float | None = None
+        # While landed: every healthy sensor's newest range long, this long = airborne.
+        self._ranges_long = Dwell(self.p.liftoff_s)
         self._gyro_lp = 0.0
         self._t_imu: float | None = None
         self._t_impact: float | None = None
-        self._t_quiet_since: float | None = None
+        self._imu_quiet = Dwell(self.p.quiet_s)  # broken off by every impact
         self.legs_stalled = False
         self.reason = "none"
 
@@ -327,14 +324,11 @@ class GroundContactFallback:
         w = math.sqrt(sum(x * x for x in i.gyro_radps))
         self._gyro_lp = _lp(self._gyro_lp, w, dt, 0.3)
         amag = math.sqrt(sum(x * x for x in i.accel_mps2))
-        if abs(amag - GRAVITY_MPS2) > self.p.impact_mps2:
+        impact = abs(amag - GRAVITY_MPS2) > self.p.impact_mps2
+        if impact:
             self._t_impact = i.t
-            self._t_quiet_since = None
-        elif self._gyro_lp < self.p.quiet_gyro_radps and abs(amag - GRAVITY_MPS2) < 1.0:
-            if self._t_quiet_since is None:
-                self._t_quiet_since = i.t
-        else:
-            self._t_quiet_since = None
+        quiet = self._gyro_lp < self.p.quiet_gyro_radps and abs(amag - GRAVITY_MPS2) < 1.0
+        self._imu_quiet.update(i.t, not impact and quiet)
 
     def on_range(self, sensor: str, t: float, distance_m: float | None) -> None:
         if distance_m is None:
@@ -361,20 +355,17 @@ class GroundContactFallback:
             elif (
                 not healthy_sensors
                 and self._t_impact is not None
-                and self._t_quiet_since is not None
-                and self._t_quiet_since > self._t_impact
-                and t - self._t_quiet_since >= p.quiet_s
+                and (quiet_since := self._imu_quiet.since) is not None
+                # Later in time too: a repeated or out-of-order IMU timestamp does not count.
+                and quiet_since > self._t_impact
+                and self._imu_quiet.has_held(t)
             ):
                 self.landed, self.reason = True, "imu_impact_then_quiet"
         else:
             lasts = [xs[-1] for xs in recents.values() if xs]
-            if lasts and all(d > p.liftoff_range_m for d in lasts):
-                if self._t_long_since is None:
-                    self._t_long_since = t
-                if t - self._t_long_since >= p.liftoff_s:
-                    self.landed, self.reason = False, "range_long"
-            else:
-                self._t_long_since = None
+            ranges_long = bool(lasts) and all(d > p.liftoff_range_m for d in lasts)
+            if self._ranges_long.update(t, ranges_long):
+                self.landed, self.reason = False, "range_long"
         return self.landed
 
     def grip_secure(self, t: float, healthy_sensors: list[str]) -> bool:

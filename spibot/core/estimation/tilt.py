@@ -18,6 +18,7 @@ from pydantic import ConfigDict, Field
 
 from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
+from spibot.core.dwell import Dwell
 from spibot.devices import ImuReading
 
 Vec3 = tuple[float, float, float]
@@ -107,8 +108,8 @@ class TiltEstimator:
         self._bias: Vec3 = (0.0, 0.0, 0.0)
         self._t: float | None = None
         self._initialised = False
-        self._above_since: float | None = None
-        self._capsize_since: float | None = None
+        self._above_threshold = Dwell(self.p.persistence_s)
+        self._capsized = Dwell(self.p.capsize_persistence_s)
         self.n_samples = 0
 
     @property
@@ -178,25 +179,12 @@ class TiltEstimator:
 
     def _rule(self, t: float) -> None:
         tilt = self.tilt_rad
-        if tilt > self.threshold_rad:
-            if self._above_since is None:
-                self._above_since = t
-        else:
-            self._above_since = None
-        if tilt > self.p.capsize_rad:
-            if self._capsize_since is None:
-                self._capsize_since = t
-        else:
-            self._capsize_since = None
+        self._above_threshold.update(t, tilt > self.threshold_rad)
+        self._capsized.update(t, tilt > self.p.capsize_rad)
 
     def unstable(self, t: float) -> bool:
         """True once the tilt has stayed above threshold for the persistence time."""
-        if self._above_since is not None and t - self._above_since >= self.p.persistence_s:
-            return True
-        return (
-            self._capsize_since is not None
-            and t - self._capsize_since >= self.p.capsize_persistence_s
-        )
+        return self._above_threshold.has_held(t) or self._capsized.has_held(t)
 
     def stale(self, t: float) -> bool:
         return self._t is None or t - self._t > self.p.stale_after_s
@@ -210,7 +198,7 @@ class TiltEstimator:
         return {
             "tilt_rad": self.tilt_rad,
             "threshold_rad": self.threshold_rad,
-            "above_for_s": 0.0 if self._above_since is None else t - self._above_since,
+            "above_for_s": self._above_threshold.held_for(t),
             "unstable_raw": self.unstable(t),
             "stale": self.stale(t),
             "gyro_bias_radps": list(self._bias),

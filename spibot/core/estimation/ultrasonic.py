@@ -16,6 +16,7 @@ from enum import StrEnum
 from pydantic import ConfigDict, Field
 
 from spibot.config import ParamsModel
+from spibot.core.dwell import Dwell
 from spibot.devices import RangeReading
 
 SENSORS: tuple[str, str] = ("front", "rear")
@@ -158,7 +159,8 @@ class RangeSensorMonitor:
         self.baseline_m: float | None = None
         self._learning = False
         self._learn: deque[float] = deque(maxlen=self.p.baseline_samples)
-        self._t_long_since: float | None = None
+        # Readings past the ground level this long = the ground dropped away: learn it anew.
+        self._beyond_baseline = Dwell(self.p.relearn_after_s)
         self._t_last_use: float | None = None
         self._votes: deque[tuple[float, bool]] = deque(
             maxlen=max(self.p.vote_n, self.p.single_vote_n)
@@ -243,22 +245,21 @@ class RangeSensorMonitor:
         elif not short and not any(v for _, v in list(self._votes)[-p.vote_n :]):
             self.run_start_t = None
         if self.frozen:
-            self._t_long_since = None
+            self._beyond_baseline.reset()
         elif abs(d - self.baseline_m) <= p.target_margin_m:
             # Ground reading: track slow posture and terrain changes.
             prev = self._t_last_use if self._t_last_use is not None else t
             alpha = min(1.0, max(t - prev, 0.0) / p.baseline_tau_s)
             self.baseline_m += alpha * (d - self.baseline_m)
-            self._t_long_since = None
+            self._beyond_baseline.reset()
         elif d > self.baseline_m + p.target_margin_m:
-            if self._t_long_since is None:
-                self._t_long_since = t
-            elif t - self._t_long_since >= p.relearn_after_s:
+            # relearn_after_s > 0, so the reading that starts the spell never completes it.
+            if self._beyond_baseline.update(t, True):
                 self.start_baseline()
                 self._learn.append(d)
                 return
         else:
-            self._t_long_since = None
+            self._beyond_baseline.reset()
         self._t_last_use = t
 
     # -- output ------------------------------------------------------------------------------
@@ -317,7 +318,7 @@ class OverTargetDetector:
         self.sensors = {name: RangeSensorMonitor(name, self.p) for name in SENSORS}
         self.over_target = False
         self.rule = "none"
-        self._t_off_since: float | None = None
+        self._none_sees_target = Dwell(self.p.exit_hold_s)  # over it: then left it
         self._travel: deque[tuple[float, float]] = deque(maxlen=200)  # 4 s at 50 Hz
         self.held = False
         self._t_front_seen: float | None = None
@@ -343,7 +344,7 @@ class OverTargetDetector:
         for s in self.sensors.values():
             s.start_baseline()
         self.over_target = False
-        self._t_off_since = None
+        self._none_sees_target.reset()
         self._t_front_seen = None
 
     def reset(self) -> None:
@@ -351,7 +352,7 @@ class OverTargetDetector:
         for s in self.sensors.values():
             s.reset_baseline()
         self.over_target = False
-        self._t_off_since = None
+        self._none_sees_target.reset()
         self._t_front_seen = None
 
     def healthy(self, t: float) -> list[str]:
@@ -370,7 +371,7 @@ class OverTargetDetector:
             self._travel.append((t, travel_m))
         usable = [n for n in self.healthy(t) if self.sensors[n].baseline_m is not None]
         if self.held and self.over_target:
-            self._t_off_since = None
+            self._none_sees_target.reset()
             return True
         if len(usable) == 2:
             self.rule = "both"
@@ -408,20 +409,15 @@ class OverTargetDetector:
         else:
             self.rule = "none"
             self.over_target = False
-            self._t_off_since = None
+            self._none_sees_target.reset()
             return False
         if not self.over_target:
             if all_on:
                 self.over_target = True
-                self._t_off_since = None
-        elif any_off:
-            if self._t_off_since is None:
-                self._t_off_since = t
-            if t - self._t_off_since >= p.exit_hold_s:
-                self.over_target = False
-                self._t_off_since = None
-        else:
-            self._t_off_since = None
+                self._none_sees_target.reset()
+        elif self._none_sees_target.update(t, any_off):
+            self.over_target = False
+            self._none_sees_target.reset()
         return self.over_target
 
     def _travel_at(self, t: float | None) -> float | None:

@@ -23,6 +23,7 @@ from pydantic import ConfigDict, Field
 
 from spibot.config import ParamsModel
 from spibot.core.actions import Action
+from spibot.core.dwell import Dwell
 from spibot.core.mission_state import MissionState
 from spibot.core.planners.base import Decision
 from spibot.core.planners.conditions import is_near, s_a_s_d
@@ -94,7 +95,7 @@ class FsmPlanner:
     def reset(self) -> None:
         self.phase = Action.IDLE
         self._entered_t = 0.0
-        self._landed_since: float | None = None
+        self._landed = Dwell(self.params.landed_dwell_s)
         self._retry_landed: bool | None = None
 
     def _enter(self, phase: Action, t: float, state: MissionState) -> None:
@@ -127,11 +128,9 @@ class FsmPlanner:
                 self._enter(Action.IDLE, t, state)
                 return "mission stopped"
             return None
-        self._landed_since = (
-            (self._landed_since if self._landed_since is not None else t)
-            if (state.landed)
-            else None
-        )
+        # Advanced on every started tick, whatever the phase, so stabilizing sees how long
+        # `landed` has held, not how long it has held since stabilizing began.
+        landed_long_enough = self._landed.update(t, state.landed)
         phase = self.phase
         if phase == Action.IDLE:
             self._enter(Action.STABILIZING, t, state)
@@ -158,7 +157,7 @@ class FsmPlanner:
                 self._enter(Action.GRASPING, t, state)
                 return "over target"
         if phase == Action.STABILIZING:
-            if self._landed_since is not None and t - self._landed_since >= p.landed_dwell_s:
+            if landed_long_enough:
                 self._enter(Action.ALIGNING, t, state)
                 return "landed"
         elif phase == Action.ALIGNING:
