@@ -28,7 +28,14 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
-from spibot.core.messages import RobotStatus, StartMission, TargetPose
+from spibot.core.messages import (
+    GraspConfirmed,
+    RetryReason,
+    RetryRequest,
+    RobotStatus,
+    StartMission,
+    TargetPose,
+)
 from spibot.link import codec
 from spibot.link.endpoint import LinkEndpoint
 from spibot.link.keys import ephemeral_key
@@ -104,26 +111,40 @@ def sign(frame: bytes, key: bytes, link_id: int, timestamp: int) -> bytes:
     return signed + hashlib.sha256(key + signed).digest()[:6]
 
 
-def genuine_frames(key: bytes) -> list[bytes]:
-    mav = mavlink2.MAVLink(None, codec.DRONE.sysid, codec.DRONE.compid)
+def genuine_frames(key: bytes, receiver: str = "robot") -> list[bytes]:
+    """Validly signed frames of the receiver's peer (the drone for the robot and vice versa)."""
+    peer, me = (codec.DRONE, codec.ROBOT) if receiver == "robot" else (codec.ROBOT, codec.DRONE)
+    mav = mavlink2.MAVLink(None, peer.sysid, peer.compid)
     mav.signing.secret_key, mav.signing.sign_outgoing = key, True
-    mav.signing.link_id = LINK_IDS["drone"]
+    mav.signing.link_id = LINK_IDS[peer.role]
     mav.signing.timestamp = signing_timestamp(SIM_EPOCH_UNIX_S)
-    msgs = [
-        codec.heartbeat(codec.DRONE),
-        codec.to_mavlink(StartMission(1, mission_id=3), codec.ROBOT, 3, 0),
-        codec.to_mavlink(TargetPose(1.0, 0.5, 0.1, 0.2), codec.ROBOT),
-        codec.status_text("hello"),
-    ]
+    if receiver == "robot":
+        msgs = [
+            codec.heartbeat(peer),
+            codec.to_mavlink(StartMission(1, mission_id=3), me, 3, 0),
+            codec.to_mavlink(TargetPose(1.0, 0.5, 0.1, 0.2), me),
+            codec.status_text("hello"),
+        ]
+    else:
+        msgs = [
+            codec.heartbeat(peer),
+            codec.to_mavlink(GraspConfirmed(mission_id=3, attempt=1), me, 3, 0),
+            codec.to_mavlink(RetryRequest(RetryReason.UNSTABLE, 3, 1), me, 4, 0),
+            codec.to_mavlink(RobotStatus("approaching", "slack", 0.05), me),
+        ]
     return [m.pack(mav) for m in msgs]
 
 
 class FuzzInputs:
     """One fuzz strategy's inputs, drawn from a seeded generator."""
 
-    def __init__(self, strategy: str, rng: np.random.Generator, key: bytes) -> None:
+    def __init__(
+        self, strategy: str, rng: np.random.Generator, key: bytes, receiver: str = "robot"
+    ) -> None:
         self.strategy, self.rng, self.key = strategy, rng, key
-        self.valid = genuine_frames(key)
+        peer = codec.DRONE if receiver == "robot" else codec.ROBOT
+        self.peer_source, self.peer_link_id = (peer.sysid, peer.compid), LINK_IDS[peer.role]
+        self.valid = genuine_frames(key, receiver)
         self.next_ts = signing_timestamp(SIM_EPOCH_UNIX_S)
 
     def __call__(self) -> bytes:
@@ -142,10 +163,10 @@ class FuzzInputs:
         msg_id = MSG_IDS[int(rng.integers(len(MSG_IDS)))]
         payload = rng.bytes(int(rng.integers(0, 256)))
         draw = rng.random()
-        if draw < 0.4:  # signed on the genuine drone stream: reaches the message handlers
+        if draw < 0.4:  # signed on the genuine peer stream: reaches the message handlers
             self.next_ts += 1
-            frame = crc_frame(msg_id, payload, (1, 191), True)
-            return sign(frame, self.key, LINK_IDS["drone"], self.next_ts)
+            frame = crc_frame(msg_id, payload, self.peer_source, True)
+            return sign(frame, self.key, self.peer_link_id, self.next_ts)
         source = SOURCES[rng.integers(len(SOURCES))]
         if draw < 0.6:  # signed, any stream, any timestamp within +-100 s
             link_id = int(rng.choice([1, 2, 7]))
@@ -155,11 +176,11 @@ class FuzzInputs:
         return crc_frame(msg_id, payload, source, False)
 
 
-def fuzz(strategy: str, n_frames: int, seed: int = 0) -> dict:
-    """Feed n_frames fuzz inputs to one signed robot endpoint; count what escapes."""
+def fuzz(strategy: str, n_frames: int, seed: int = 0, receiver: str = "robot") -> dict:
+    """Feed n_frames fuzz inputs to one signed endpoint (robot or drone); count what escapes."""
     rng = np.random.default_rng(seed)
     key = ephemeral_key(np.random.default_rng(seed + 100))
-    inputs = FuzzInputs(strategy, rng, key.secret)
+    inputs = FuzzInputs(strategy, rng, key.secret, receiver)
 
     class Port:
         inbox = bytearray()
@@ -172,7 +193,7 @@ def fuzz(strategy: str, n_frames: int, seed: int = 0) -> dict:
             return out
 
     port = Port()
-    ep = LinkEndpoint(port, "robot", key=key, clock=lambda: SIM_EPOCH_UNIX_S)
+    ep = LinkEndpoint(port, receiver, key=key, clock=lambda: SIM_EPOCH_UNIX_S)
     escaped, verdicts = 0, Counter()
     wall = time.perf_counter()
     for k in range(n_frames):
@@ -215,7 +236,11 @@ def main(out: str = "bench_link.json", fuzz_frames: str = "100000") -> None:
     results = {
         "default": [run_link(LinkParams(), seed) for seed in range(3)],
         "loaded_bursts": run_link(LinkParams(mean_good_s=5.0, radio_status_midframe_rate=0.05), 0),
-        "fuzz_signed": {s: fuzz(s, n) for s in ("random_bytes", "mutated_signed", "valid_crc")},
+        "fuzz_signed": {
+            f"{receiver}/{s}": fuzz(s, n, receiver=receiver)
+            for receiver in ("robot", "drone")
+            for s in ("random_bytes", "mutated_signed", "valid_crc")
+        },
         "mcap_write": bench_log(),
     }
     print(json.dumps(results, indent=2))

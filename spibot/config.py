@@ -7,6 +7,7 @@ would read `hysteresis: true` as 1.0). Bounds that make a value physical sit on 
 
 from __future__ import annotations
 
+import math
 import types
 import typing
 from pathlib import Path
@@ -24,6 +25,40 @@ def _admits_bool(annotation: object) -> bool:
     if typing.get_origin(annotation) is typing.Literal:
         return any(isinstance(arg, bool) for arg in typing.get_args(annotation))
     return False
+
+
+MAX_MAGNITUDE = 1e9
+"""No parameter of this system is physical beyond this (the largest real one is an FSR's
+~10 MOhm): a catch-all bound on every number; the fields carry their own tighter ones."""
+
+
+def _is_number_type(annotation: object) -> bool:
+    if annotation in (int, float):
+        return True
+    if typing.get_origin(annotation) in (Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return bool(args) and all(a in (int, float) for a in args)
+    return False
+
+
+def _check_kind(name: str, annotation: object, value: object) -> None:
+    """Strict booleans, numbers that are numbers (not text, not booleans), within range."""
+    if annotation is bool and not isinstance(value, bool):
+        raise FieldValueError(name, f"expected a bool (true or false), not {value!r}")
+    if isinstance(value, bool):
+        if not _admits_bool(annotation):
+            raise FieldValueError(name, f"expected a number or text, not {str(value).lower()}")
+        return
+    if _is_number_type(annotation):
+        if isinstance(value, str):
+            # PyYAML (YAML 1.1) reads 1e-3 or 1.0e6 as text: take text that spells a number.
+            try:
+                value = float(value)
+            except ValueError:
+                raise FieldValueError(name, f"expected a number, not the text {value!r}") from None
+        # non-finite values are left to pydantic's own 'finite number' message
+        if isinstance(value, int | float) and math.isfinite(value) and abs(value) > MAX_MAGNITUDE:
+            raise FieldValueError(name, f"{value!r} is outside any physical range (|x| <= 1e9)")
 
 
 class FieldValueError(ValueError):
@@ -47,14 +82,8 @@ class ParamsModel(BaseModel):
         if isinstance(data, dict):
             for name, value in data.items():
                 field = cls.model_fields.get(name) if isinstance(name, str) else None
-                if (
-                    isinstance(value, bool)
-                    and field is not None
-                    and not _admits_bool(field.annotation)
-                ):
-                    raise FieldValueError(
-                        name, f"expected a number or text, not {str(value).lower()}"
-                    )
+                if field is not None:
+                    _check_kind(name, field.annotation, value)
         return data
 
 

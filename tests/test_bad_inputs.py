@@ -130,6 +130,11 @@ CASES: list[tuple[str, list[str], str]] = [
     ("campaign-suite-nan", ["campaign", "--suite", "{dir}/suite_bad_weight.yaml"], "weight"),
     # output paths
     ("mission-out-file", ["mission", "--out", "{dir}/afile"], "--out"),
+    # pseudo file systems: refused even as root (os.access alone says yes to root)
+    ("mission-out-proc", ["mission", "--out", "/proc/spibot-nope"], "--out"),
+    ("sweep-out-proc", ["sweep", "--out", "/proc/spibot-nope"], "--out"),
+    ("export-out-proc", ["export-model", "--scenario", "flat", "--out", "/proc/x.xml"], "--out"),
+    ("campaign-out-sys", ["campaign", "--suite", "smoke", "--out", "/sys/spibot-nope"], "--out"),
     ("mission-out-below-file", ["mission", "--out", "{dir}/afile/run"], "--out"),
     ("demo-out-file", ["demo", "--out", "{dir}/afile"], "--out"),
     ("campaign-out-file", ["campaign", "--out", "{dir}/afile"], "--out"),

@@ -55,6 +55,9 @@ class Outer(ParamsModel):
         ("inner:\n  gain: .nan\n", "inner.gain", "finite"),
         ("inner:\n  gain: 1e400\n", "inner.gain", "finite"),
         ("inner:\n  enabled: 3\n", "inner.enabled", "bool"),
+        ("inner:\n  enabled: 'off'\n", "inner.enabled", "bool"),
+        ("inner:\n  gain: fast\n", "inner.gain", "not the text"),
+        ("inner:\n  gain: 1e12\n", "inner.gain", "physical range"),
     ],
 )
 def test_params_models_refuse_booleans_and_non_finite_numbers(tmp_path, text, field, words):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,14 @@ def _check_creatable_dir(directory: Path, option: str, shown: Path) -> None:
         raise ConfigError(f"{option} {shown}: {existing} is a file, not a directory")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ConfigError(f"{option} {shown}: directory {existing} is not writable")
+    # os.access says yes to root everywhere; a real probe file also catches read-only mounts
+    # and pseudo file systems (/proc, /sys) before any work starts.
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as error:
+        reason = error.strerror or "cannot write there"
+        raise ConfigError(f"{option} {shown}: cannot write in {existing} ({reason})") from None
 
 
 def check_output_dir(path: Path, option: str = "--out") -> Path:

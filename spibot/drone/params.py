@@ -20,7 +20,10 @@ class DroneMissionParams(ParamsModel):
 
     # --- geometry of the mission ----------------------------------------------------------
     hover_altitude_m: float = Field(
-        2.5, gt=0.5, description="Hover height above the surface (paper: ~2.5 m)."
+        2.5,
+        gt=0.5,
+        le=3.4,  # the line: tether_length_m 3.5 must reach the surface from the hover
+        description="Hover height above the surface (paper: ~2.5 m).",
     )
     arrive_tolerance_m: float = Field(
         0.2, gt=0.0, description="Horizontal distance that counts as 'over the point' (est.)."
@@ -245,9 +248,9 @@ class DroneMissionParams(ParamsModel):
     )
 
     # --- mission limits and link -----------------------------------------------------------
-    max_attempts: int = Field(3, ge=1, description="Landings before giving up (est.).")
+    max_attempts: int = Field(3, ge=1, le=20, description="Landings before giving up (est.).")
     mission_time_limit_s: float = Field(
-        180.0, gt=0.0, description="No new attempt or ground phase after this (est.)."
+        180.0, gt=0.0, le=3600.0, description="No new attempt or ground phase after this (est.)."
     )
     ground_timeout_s: float = Field(
         60.0,

@@ -80,6 +80,7 @@ def run_onboard(
                 stats.overruns += 1
                 next_tick = clock()  # do not try to catch up with a burst of ticks
     finally:
+        link.close()  # saves the signing state: the next boot signs above every frame sent
         if log is not None:
             log.close()
     return stats

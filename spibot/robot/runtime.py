@@ -20,8 +20,9 @@ the StartMission it acts on, ignores repeats and stale starts, ignores (and coun
 AbortMission of another scope, and sends GraspConfirmed / RetryRequest with its own scope.
 
 Link failsafe (`link_failsafe_s` without a frame from the drone): in the ground mode the robot
-stops walking and holds its posture (legs closed on a case stay closed); it runs no planner
-decision on the ground meanwhile (no grasp judged, no retry asked). When the drone is heard
+stops walking and holds its posture (legs closed on a case stay closed); the planner still
+runs (its record is logged) but nothing it decides is acted on: no motion, no grasp judged,
+no retry asked. When the drone is heard
 again it resumes, tells the drone how long it was cut off (STATUSTEXT) and sends its last
 report again (GraspConfirmed / RetryRequest) in case the first copy died in the silence.
 Whatever the link does: legs closed on a case that leave the ground stay closed (retrieving).
@@ -35,7 +36,7 @@ from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from spibot.config import ParamsModel
 from spibot.core.actions import Action
@@ -123,6 +124,16 @@ class RuntimeParams(ParamsModel):
     )
     behaviours: BehaviourParams = Field(default_factory=BehaviourParams)
     estimator: EstimatorParams = Field(default_factory=EstimatorParams)
+
+    @model_validator(mode="after")
+    def _one_tick(self) -> RuntimeParams:
+        # The gait advances its phase by its own tick_s each call: the loop must run at it.
+        if self.behaviours.gait.tick_s != self.tick_s:
+            raise ValueError(
+                f"tick_s {self.tick_s} must equal behaviours.gait.tick_s "
+                f"{self.behaviours.gait.tick_s} (the gait steps once per tick)"
+            )
+        return self
 
 
 @dataclass

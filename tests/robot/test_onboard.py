@@ -75,3 +75,35 @@ def test_onboard_loop_ticks_at_50_hz_commands_servos_and_logs(tmp_path):
     # The same link payload as a simulated mission's (spibot.logs.link_topics).
     frame = next(payload for topic, _, payload in messages if topic == "/link/robot")
     assert set(frame) == {"direction", "msg_type", "sysid", "compid", "hex"}
+
+
+def test_onboard_loop_saves_the_signing_state_when_it_stops(tmp_path):
+    # Ctrl-C or the end of a run must leave the last sent timestamp on disk: the next boot
+    # signs above it even on a Jetson whose clock went back (no RTC battery).
+    import json
+
+    from spibot.link.keys import generate_key, load_key
+
+    clock = FakeClock()
+    devices = RobotDevices(
+        servos=FakeServos(),
+        ranges=[
+            Sensor(clock, lambda t: RangeReading(t, "front", 0.9)),
+            Sensor(clock, lambda t: RangeReading(t, "rear", 0.9)),
+        ],
+        force=Sensor(clock, lambda t: ForceReading(t, 15000)),
+        imu=Sensor(clock, lambda t: ImuReading(t, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0))),
+    )
+    key_path = generate_key(tmp_path / "link.key")
+    key = load_key(key_path)
+    run_onboard(
+        devices,
+        SerialRadioPort("loop://"),
+        duration_s=12.0,  # past the first periodic save, so the final one must add to it
+        clock=clock,
+        sleep=clock.sleep,
+        key=key,
+    )
+    saved = json.loads((tmp_path / "link.key.state").read_text())
+    assert saved["tx"], saved
+    assert max(saved["tx"].values()) == max(key.state.tx.values())  # the very last frame sent

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import ConfigDict, Field
+from pydantic import AwareDatetime, ConfigDict, Field
 
 from spibot.config import ParamsModel
 from spibot.core.selection import SelectionParams
@@ -10,6 +10,28 @@ from spibot.drone.params import DroneMissionParams
 from spibot.link.sik_channel import LinkParams
 from spibot.robot.runtime import RuntimeParams
 from spibot.sim.world import WorldParams
+
+
+class MissionLogParams(ParamsModel):
+    """What the mission's MCAP log (and the live view) carries beyond the programs' topics."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    epoch: AwareDatetime | None = Field(
+        None,
+        description="Log time of mission t = 0: ISO 8601 with a zone (2025-06-01T12:00:00Z) or "
+        "Unix seconds; None: the run's wall-clock start. Fixed, two runs of a seed log the same "
+        "timestamps; the report never depends on it (`--log-epoch` sets it).",
+    )
+    sim_state_rate_hz: float = Field(
+        30.0,
+        gt=0,
+        le=50,
+        description="/sim/state and /tf rate (replay contract: 30 Hz; <= the 50 Hz tick).",
+    )
+    scene_rate_hz: float = Field(
+        10.0, gt=0, le=50, description="/scene rate (the bodies move with /tf in between)."
+    )
 
 
 class MissionConfig(ParamsModel):
@@ -23,15 +45,33 @@ class MissionConfig(ParamsModel):
     link: LinkParams = Field(default_factory=LinkParams)
     world: WorldParams = Field(default_factory=WorldParams)
     max_sim_time_s: float = Field(
-        240.0, gt=0, description="Hard stop of the simulation (the drone gives up at 180 s)."
+        240.0,
+        gt=0,
+        le=3600.0,
+        description="Hard stop of the simulation (the drone gives up at 180 s).",
     )
     success_lift_m: float = Field(
-        0.3, gt=0, description="Ground-truth success: case bottom this high above the surface."
+        0.3,
+        gt=0,
+        le=3.0,
+        description="Ground-truth success: case bottom this high above the surface.",
     )
     success_hold_s: float = Field(
-        1.0, gt=0, description="Ground truth is watched this long after the drone finishes."
+        1.0,
+        gt=0,
+        le=30.0,
+        description="Ground truth is watched this long after the drone finishes.",
     )
     reeled_in_m: float = Field(
-        0.3, gt=0, description="Ground-truth success: at most this much line still paid out."
+        0.3,
+        gt=0,
+        le=3.5,
+        description="Ground-truth success: at most this much line still paid out.",
     )
-    trajectory_rate_hz: float = Field(10.0, gt=0, description="Report trajectory sampling.")
+    trajectory_rate_hz: float = Field(
+        10.0, gt=0, le=50.0, description="Report trajectory sampling (<= the 50 Hz tick)."
+    )
+    log: MissionLogParams = Field(
+        default_factory=MissionLogParams,
+        description="The MCAP log's epoch and the rates of its simulation topics.",
+    )
