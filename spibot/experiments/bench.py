@@ -214,6 +214,6 @@ def run_bench(
     result["bench_wall_s"] = round(time.perf_counter() - t_start, 1)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "bench.json").write_text(json.dumps(result, indent=1))
+    (out / "bench.json").write_text(json.dumps(result, indent=1, allow_nan=False))  # strict JSON
     log(f"wrote {out / 'bench.json'} ({result['bench_wall_s']} s)")
     return result
