@@ -42,6 +42,8 @@ MAX_CAMPAIGN_MISSIONS = 100_000  # per planner: ~a week of CPU time, far beyond 
 WALK_MIN_S = 0.1  # at least a few 20 ms ticks after the stride ramp's share, or no speed
 WALK_MAX_S = 600.0
 ROBOT_MAX_S = 7 * 86400.0
+MAX_LOG_EPOCH_S = 4102444800.0  # 2100-01-01: a Unix time in seconds, not in ms or ns
+MAX_LIVE_SPEED = 1000.0
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -87,6 +89,31 @@ LinkKeyOpt = Annotated[
         "link use; its .state file beside it is updated. Default: a key made for the run.",
     ),
 ]
+
+
+MAX_VIDEO_FPS = 60.0
+MAX_LOG_TIME_S = 7 * 86400.0  # --from / --to: a week of mission time
+
+
+def _video_fps_option() -> Any:
+    return _number("--video-fps", "Frames per second of simulated time.", 1, MAX_VIDEO_FPS)
+
+
+def _video_size_option() -> Any:
+    return typer.Option(
+        "--video-size", help="Frame size WIDTHxHEIGHT in pixels, both even (e.g. 1280x720)."
+    )
+
+
+def _video_settings(fps: float, size: str, view: str, view_option: str = "--video-view") -> Any:
+    """The checked VideoSettings of the video options (ConfigError naming the option)."""
+    from spibot.experiments.replay.views import VIEWS
+    from spibot.experiments.video import VideoSettings, parse_video_size
+
+    if view not in VIEWS:
+        raise ConfigError(f"{view_option} must be one of {' | '.join(VIEWS)}, not {view!r}")
+    width, height = parse_video_size(size)
+    return VideoSettings(fps=fps, width=width, height=height, view=view)
 
 
 def _check_planner(name: str, allow_all: bool = False) -> None:
@@ -210,7 +237,15 @@ def mission(
     seed: Annotated[int, _seed_option()] = 0,
     planner: Annotated[str, typer.Option(help="affordance | fsm | bt")] = "affordance",
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("runs/mission"),
-    video: Annotated[bool, typer.Option(help="Also render mission.mp4 (slow).")] = False,
+    video: Annotated[
+        bool,
+        typer.Option(help="Also render mission.mp4 (drone camera | side view, captioned)."),
+    ] = False,
+    video_fps: Annotated[float, _video_fps_option()] = 15.0,
+    video_size: Annotated[str, _video_size_option()] = "640x360",
+    video_view: Annotated[
+        str, typer.Option("--video-view", help="What mission.mp4 shows: both | drone | side.")
+    ] = "both",
     config: ConfigOpt = None,
     link_key: LinkKeyOpt = None,
     intruder: Annotated[
@@ -221,14 +256,52 @@ def mission(
             '"hex": "<raw bytes>"}, each injected into that side\'s receive stream at sim time t.',
         ),
     ] = None,
+    log_epoch: Annotated[
+        float | None,
+        _number(
+            "--log-epoch",
+            "Log time of the mission's t = 0, Unix seconds (default: the config's log.epoch, "
+            "else now); fixed, two runs of a seed log the same timestamps.",
+            0,
+            MAX_LOG_EPOCH_S,
+        ),
+    ] = None,
+    live: Annotated[
+        bool,
+        typer.Option(
+            "--live",
+            help="Serve the log's topics on a Foxglove WebSocket while the mission runs, "
+            "paced to --speed (Foxglove: Open connection, ws://127.0.0.1:PORT).",
+        ),
+    ] = False,
+    live_port: Annotated[
+        int, _number("--live-port", "Port of the --live WebSocket (0: any free port).", 0, 65535)
+    ] = 8765,
+    speed: Annotated[
+        float,
+        _number(
+            "--speed",
+            "With --live or --viewer: simulated seconds per wall second (pacing only: the "
+            "mission and its report are the same).",
+            0,
+            MAX_LIVE_SPEED,
+            lo_open=True,
+        ),
+    ] = 1.0,
+    viewer: Annotated[
+        bool,
+        typer.Option("--viewer", help="Open MuJoCo's viewer on the mission (needs a display)."),
+    ] = False,
 ) -> None:
     """Run one full simulated retrieval mission and write its report, pictures and log."""
     _check_planner(planner)
+    from spibot.experiments.mission.live_view import LiveOptions, LiveViewError
     from spibot.link.intruder import IntruderFileError
     from spibot.link.keys import KeyFileError
 
     try:
         check_output_dir(out)
+        settings = _video_settings(video_fps, video_size, video_view) if video else None
         from spibot.commands.mission import run_mission_command
 
         run_mission_command(
@@ -236,12 +309,14 @@ def mission(
             seed=seed,
             planner=planner,
             out=out,
-            video=video,
+            video=settings or False,
             config_path=config,
             link_key=link_key,
             intruder=intruder,
+            log_epoch=log_epoch,
+            live=LiveOptions(serve=live, port=live_port, speed=speed, viewer=viewer),
         )
-    except (ConfigError, KeyFileError, IntruderFileError) as error:
+    except (ConfigError, KeyFileError, IntruderFileError, LiveViewError) as error:
         _fail(str(error))
 
 
@@ -261,6 +336,60 @@ def demo(
         run_demo(out=out, seed=seed, link_key=link_key)
     except (ConfigError, KeyFileError) as error:
         _fail(str(error))
+
+
+@app.command()
+def replay(
+    log: Annotated[Path, typer.Argument(help="A mission's log.mcap (spibot mission --out DIR).")],
+    video: Annotated[
+        Path | None, typer.Option("--video", help="Re-render the mission into this .mp4 file.")
+    ] = None,
+    view: Annotated[str, typer.Option("--view", help="both | drone | side")] = "both",
+    t_from: Annotated[
+        float | None, _number("--from", "Start at this mission time, s.", 0, MAX_LOG_TIME_S)
+    ] = None,
+    t_to: Annotated[
+        float | None, _number("--to", "Stop at this mission time, s.", 0, MAX_LOG_TIME_S)
+    ] = None,
+    video_fps: Annotated[float, _video_fps_option()] = 15.0,
+    video_size: Annotated[str, _video_size_option()] = "640x360",
+    viewer: Annotated[
+        bool, typer.Option("--viewer", help="Play it in MuJoCo's viewer (needs a display).")
+    ] = False,
+) -> None:
+    """Replay a logged mission from its /sim/state: re-render it to mp4, or open the viewer."""
+    from spibot.commands.replay import run_replay_command
+
+    try:
+        if video is not None:
+            check_output_file(video, "--video")
+            if video.suffix.lower() != ".mp4":
+                raise ConfigError(f"--video {video}: give a file name ending in .mp4")
+        settings = _video_settings(video_fps, video_size, view, "--view")
+        run_replay_command(log, video, settings, t_from, t_to, viewer=viewer)
+    except ConfigError as error:
+        _fail(str(error))
+
+
+@app.command()
+def plot(
+    run_dir: Annotated[
+        Path, typer.Argument(help="A mission's output directory (its report.json), or the file.")
+    ],
+    out: Annotated[
+        Path | None, typer.Option(help="Directory for the pictures (default: beside the report).")
+    ] = None,
+) -> None:
+    """Redraw a mission's timeline.png and trajectory.png from its report.json."""
+    from spibot.commands.plot import run_plot_command
+
+    try:
+        if out is not None:
+            check_output_dir(out)
+        paths = run_plot_command(run_dir, out)
+    except ConfigError as error:
+        _fail(str(error))
+    typer.echo("wrote " + ", ".join(str(p) for p in paths))
 
 
 @app.command()

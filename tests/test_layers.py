@@ -59,9 +59,9 @@ RULES: tuple[Rule, ...] = (
     Rule("spibot.link",          only=("stdlib", "numpy", "pydantic", "pymavlink", "serial",
                                        "spibot.core", "spibot.devices", "spibot.config",
                                        "spibot.link")),
-    Rule("spibot.logs",          only=("stdlib", "numpy", "pydantic", "mcap", "spibot.core",
-                                       "spibot.link", "spibot.devices", "spibot.config",
-                                       "spibot.logs")),
+    Rule("spibot.logs",          only=("stdlib", "numpy", "pydantic", "mcap", "foxglove",
+                                       "spibot.core", "spibot.link", "spibot.devices",
+                                       "spibot.config", "spibot.logs")),
     Rule("spibot.robot",         never=(*ROBOT_NEVER, "spibot.hardware")),
     Rule("spibot.robot.onboard", never=ROBOT_NEVER),  # the real-robot loop builds the drivers
     Rule("spibot.drone",         never=(*ROBOT_NEVER, "spibot.hardware")),

@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
+import dataclasses
+from datetime import UTC, datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from spibot.config import load_model
 from spibot.experiments.mission import MissionConfig, run_mission
+from spibot.experiments.mission.live_view import LiveOptions, check_display
 from spibot.experiments.plots import plot_timeline, plot_trajectory
 from spibot.link.intruder import IntruderFrame, load_intruder_file
 from spibot.link.keys import LinkKey, load_key
 from spibot.logs.mcap_log import strict_json_text
 from spibot.world.scenarios import scenario_params
+
+if TYPE_CHECKING:
+    from spibot.experiments.video import VideoSettings
 
 
 def load_mission_inputs(
@@ -33,31 +40,66 @@ def load_mission_inputs(
     return config, key, frames
 
 
+def with_log_epoch(config: MissionConfig, log_epoch: float | None) -> MissionConfig:
+    """`config` with `--log-epoch` (Unix seconds) as its log epoch, if given."""
+    if log_epoch is None:
+        return config
+    epoch = datetime.fromtimestamp(log_epoch, UTC)
+    return config.model_copy(update={"log": config.log.model_copy(update={"epoch": epoch})})
+
+
+def _announced(live: LiveOptions, console: Console) -> LiveOptions:
+    """`live` telling the console where it serves (the real port, also for --live-port 0)."""
+    if live.viewer:
+        console.print(f"live: MuJoCo viewer, {live.speed:g}x real time")
+
+    def announce(url: str) -> None:
+        console.print(
+            f"live: serving {url} (Foxglove: Open connection > Foxglove WebSocket), "
+            f"{live.speed:g}x real time"
+        )
+
+    return dataclasses.replace(live, announce=announce)
+
+
 def run_mission_command(
     scenario: str,
     seed: int,
     planner: str,
     out: Path,
-    video: bool = False,
+    video: VideoSettings | bool = False,
     config_path: Path | None = None,
     console: Console | None = None,
     link_key: Path | None = None,
     intruder: Path | None = None,
+    log_epoch: float | None = None,
+    live: LiveOptions | None = None,
 ) -> dict:
     """`spibot mission`: one mission into `out` (report.json, plots, log.mcap, mission.mp4).
 
+    `video`: VideoSettings (fps, size, view) or True for the defaults: mission.mp4, streamed.
+
     `link_key`: a key file both simulated ends sign with (default: a key made for the run);
-    `intruder`: a JSON-lines file of raw frames a third radio injects (spibot.link.intruder).
+    `intruder`: a JSON-lines file of raw frames a third radio injects (spibot.link.intruder);
+    `log_epoch`: the log's time of t = 0 in Unix seconds (default: the config's, else now);
+    `live`: a Foxglove WebSocket and/or MuJoCo's viewer while it runs (LiveViewError if the
+    viewer has no display: checked before the simulation starts).
     """
     console = console or Console(stderr=True)
     config, key, frames = load_mission_inputs(scenario, config_path, link_key, intruder)
+    config = with_log_epoch(config, log_epoch)
+    if live is not None and live.viewer:
+        check_display()
+    if live is not None and live.active:
+        live = _announced(live, console)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     recorder = None
     if video:
-        from spibot.experiments.video import MissionVideo
+        from spibot.experiments.video import MissionVideo, VideoSettings
 
-        recorder = MissionVideo()
+        settings = video if isinstance(video, VideoSettings) else VideoSettings()
+        recorder = MissionVideo(out / "mission.mp4", settings)
     with Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -85,8 +127,11 @@ def run_mission_command(
             log_path=out / "log.mcap",
             on_tick=on_tick,
             frame_callback=recorder.capture if recorder else None,
+            frame_period_s=recorder.frame_period_s if recorder else 0.1,
+            on_step=recorder.note if recorder else None,
             key=key,
             intruder=frames,
+            live=live,
         )
         progress.update(
             task,
@@ -99,7 +144,7 @@ def run_mission_command(
     plot_timeline(report, out / "timeline.png")
     plot_trajectory(report, out / "trajectory.png")
     if recorder is not None:
-        recorder.save(out / "mission.mp4")
+        recorder.close()
     verdict = (
         "[green]success[/]" if report["success"] else f"[red]failed[/] ({report['failure_reason']})"
     )

@@ -24,8 +24,10 @@ last goto) and line (no reeling in; paying out only if the wire comes taut, whic
 the robot). A lift, stow or retract under way goes on: the load, not the link, tells what hangs
 on the wire. Silent for `link_attempt_giveup_s`: the attempt is given up (RETRACT, then the
 usual rule: LINK_WAIT until the link returns -> next attempt, or LINK_LOST). When the robot is
-heard again the drone sends the command it may have missed again (StartMission in GROUND, the
-AbortMission of an attempt given up). Every loss is a `LinkLossEvent` in `summary()`.
+heard again the drone tells it how long it was cut off (STATUSTEXT "link lost X s (phase)", as
+the robot does) and sends the command it may have missed again (StartMission in GROUND, the
+AbortMission of an attempt given up). Every loss is a `LinkLossEvent` in `summary()`;
+`drain_link_events()` hands each one to the mission log twice, as it starts and as it ends.
 
 Helpers: `LoadMonitor` (what the wire carries, calibration and verification weighings),
 `LiftOff` (flying over the case, slow take-up, climbing), `StationHold` (settled over a point),
@@ -36,11 +38,18 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Protocol
 
 from spibot.core.dwell import Dwell
-from spibot.core.estimation.link_watch import LinkChange, LinkWatch
+from spibot.core.estimation.link_watch import (
+    MAX_LINK_LOSS_EVENTS,
+    LinkChange,
+    LinkLossEvent,
+    LinkWatch,
+)
 from spibot.core.load_state import LoadState
 from spibot.core.messages import (
     AbortMission,
@@ -73,6 +82,9 @@ TargetWorldEstimate = Callable[[float], tuple[float, float] | None]
 # and would be moved or started without being able to hear the drone).
 HOLD_ON_LINK_LOSS = (Phase.LOWER, Phase.PAY_SLACK, Phase.GROUND)
 LIFTING = (Phase.LIFT, Phase.STOW)
+# Link events not yet drained (a start and an end per loss): the newest are kept if nobody
+# drains them, so memory stays bounded however the radio flaps.
+MAX_UNDRAINED_LINK_EVENTS = 2 * MAX_LINK_LOSS_EVENTS
 
 
 class RobotLink(Protocol):
@@ -81,6 +93,8 @@ class RobotLink(Protocol):
     last_peer_heartbeat_t: float | None  # when the robot's last HEARTBEAT arrived
 
     def send(self, msg: AppMessage, t: float) -> object: ...
+
+    def send_text(self, text: str, t: float) -> None: ...
 
     def poll(self, t: float) -> list[AppMessage]: ...
 
@@ -138,6 +152,7 @@ class MissionManager:
 
         self._t0: float | None = None
         self._link = LinkWatch(p.link_timeout_s)  # what the drone hears from the robot
+        self._link_events: deque[LinkLossEvent] = deque(maxlen=MAX_UNDRAINED_LINK_EVENTS)
         self._attempt_given_up_for_link = False  # the robot may have missed that abort
         self._retract_from_m: float | None = None  # RETRACT reels in from this length
         self.ignored_commands: dict[str, int] = {"RetryRequest": 0, "GraspConfirmed": 0}
@@ -181,6 +196,19 @@ class MissionManager:
     def scope(self) -> tuple[int, int]:
         """(mission_id, attempt) of the attempt under way: every command carries it."""
         return (self.mission_id, self.attempt)
+
+    def drain_link_events(self) -> list[LinkLossEvent]:
+        """Link losses that started or ended since the last call, oldest first (for the log).
+
+        Each loss comes twice: when it starts (`t_restored` None, `response` the failsafe
+        begun) and when it ends (`t_restored`, `state_restored` set, `response` final, e.g.
+        "hold_then_retract"). A loss still under way at the mission end comes once. The events
+        are copies, frozen at the moment they were queued; `summary().link_losses` has the
+        final version of every loss.
+        """
+        events = list(self._link_events)
+        self._link_events.clear()
+        return events
 
     def step(self, t: float) -> Phase:
         """Advance the mission to time t (s): read devices, handle messages, act."""
@@ -313,11 +341,13 @@ class MissionManager:
             self._link.heard(heartbeat_t)
         assert self.phase is not None
         change = self._link.update(t, self.phase.value)
-        if change is LinkChange.LOST and self._link.current is not None:
-            self._link.current.response = self._link_loss_response()
-            log.warning("t=%.2f link lost in %s: %s", t, self.phase, self._link.current.response)
+        current = self._link.current
+        if change is LinkChange.LOST and current is not None:
+            current.response = self._link_loss_response()
+            self._link_events.append(replace(current))
+            log.warning("t=%.2f link lost in %s: %s", t, self.phase, current.response)
         elif change is LinkChange.RESTORED:
-            self._on_link_restored(t)
+            self._on_link_restored(t, self._link.events[-1])
 
     def _link_loss_response(self) -> str:
         if self.phase in HOLD_ON_LINK_LOSS:
@@ -326,9 +356,12 @@ class MissionManager:
             return "lift_continues"
         return "continue"
 
-    def _on_link_restored(self, t: float) -> None:
-        """Send again what the robot may have missed while it could not hear the drone."""
-        log.info("t=%.2f link restored in %s", t, self.phase)
+    def _on_link_restored(self, t: float, event: LinkLossEvent) -> None:
+        """Tell the robot how long it was not heard; send again what it may have missed."""
+        silence = event.silence_s or 0.0
+        log.info("t=%.2f link restored in %s after %.1f s", t, self.phase, silence)
+        self._link_events.append(replace(event))
+        self.link.send_text(f"link lost {silence:.1f} s ({event.state_lost})", t)
         if self.phase is Phase.GROUND:
             self._schedule(self._start(), t)  # a robot that has it ignores the repeat
         elif self._attempt_given_up_for_link:

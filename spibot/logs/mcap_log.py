@@ -1,181 +1,195 @@
-"""Crash-safe mission log: MCAP (JSON messages, Foxglove-readable) plus an event journal.
+"""The mission log: topics of JSON and Foxglove (protobuf) messages, crash-safe on disk, live too.
 
-The `mcap` writer keeps the open chunk in memory and writes summary/footer only in finish(),
-so a crash loses the open chunk and whatever the OS has not written (link.md, "Crash-safe
-logs"). This logger therefore uses small chunks, closes the chunk and fsyncs about once a
-second of WALL time (the guarantee a crash cares about; sim time may run 80x faster) and at
-once on mark_event(), and keeps a sidecar JSON-lines journal `<stem>.events.jsonl` fsynced per
-record. read_log() reads complete messages from a truncated file (non-seeking reader, chunk
-CRCs checked, the torn tail ignored).
+`McapLog` keeps the topics (schema, sequence numbers) and encodes each message once; its
+sinks get the bytes: the crash-safe MCAP file with its event journal (`spibot.logs.mcap_file`:
+small chunks, fsync about once a second of wall time and at every event) and optionally a
+live Foxglove WebSocket (`spibot.logs.live_server`). Without a path it writes no file (a live
+view only). JSON topics carry a JSON schema Foxglove can read (`spibot.logs.json_schema`;
+explicit via `add_topic`, else derived from the first message); Foxglove message types
+(`foxglove.messages.*`) carry their protobuf schema from the SDK.
 
-Timestamps: log_time = publish_time = t (simulation or mission seconds) in nanoseconds.
+Timestamps: log_time = publish_time = the clock's epoch + t, in nanoseconds (`LogClock`;
+epoch 0 by default). read_log() gives t back in mission seconds and reads complete messages
+from a truncated file (non-seeking reader, chunk CRCs checked, the torn tail ignored).
 """
 
 from __future__ import annotations
 
 import json
-import math
-import os
 import struct
-import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
+from foxglove.messages import Log
 from mcap.exceptions import McapError
-from mcap.reader import NonSeekingReader
-from mcap.stream_reader import CRCValidationError
-from mcap.writer import CompressionType, Writer
+from mcap.records import Channel, Message, Metadata
+from mcap.stream_reader import CRCValidationError, StreamReader
+from mcap.writer import CompressionType
+
+from spibot.logs.json_schema import boolean, foxglove_schema_problems, integer, obj, string
+from spibot.logs.json_schema import number as num
+from spibot.logs.json_schema import schema_for as schema_for
+from spibot.logs.json_text import encode_json
+from spibot.logs.json_text import strict_json_text as strict_json_text
+from spibot.logs.log_clock import LogClock
+from spibot.logs.log_topic import LOG_TOPIC, event_log
+from spibot.logs.mcap_file import (
+    DEFAULT_CHUNK_SIZE,
+    DEFAULT_FSYNC_INTERVAL_S,
+    METADATA_NAME,
+    McapFileSink,
+)
+from spibot.logs.mcap_file import journal_path_for as journal_path_for
+from spibot.logs.sinks import ChannelSpec, MessageSink
 
 EVENTS_TOPIC = "/events"
-DEFAULT_CHUNK_SIZE = 64 * 1024  # small chunks bound the loss (link.md recipe)
-DEFAULT_FSYNC_INTERVAL_S = 1.0  # "flush + fsync about once a second" (link.md)
+# The fields spibot's events carry (mission_start, mission_end, sim_diverged, robot_sent, ...).
+EVENT_SCHEMA = obj(
+    {
+        "t": num("mission time, s"),
+        "kind": string(),
+        "scenario": string(),
+        "seed": integer(),
+        "planner": string(),
+        "success": boolean(),
+        "claimed_success": boolean(),
+        "detail": string(),
+        "message": string(),
+        "attempt": integer(),
+    }
+)
 
 
-def journal_path_for(path: str | Path) -> Path:
-    path = Path(path)
-    return path.with_name(path.stem + ".events.jsonl")
+class FoxgloveMessage(Protocol):
+    """A `foxglove.messages` object: its type knows its schema, the object encodes itself."""
+
+    @staticmethod
+    def get_schema() -> Any: ...
+
+    def encode(self) -> bytes: ...
 
 
-def schema_for(value: Any) -> dict:
-    """A permissive JSON schema describing `value` (derived from a first message)."""
-    if isinstance(value, bool):
-        return {"type": "boolean"}
-    if isinstance(value, int | float):
-        return {"type": "number"}  # an int field may carry a float later
-    if isinstance(value, str):
-        return {"type": "string"}
-    if isinstance(value, dict):
-        return {"type": "object", "properties": {str(k): schema_for(v) for k, v in value.items()}}
-    if isinstance(value, list | tuple):
-        return {"type": "array", "items": schema_for(value[0]) if value else {}}
-    return {}
-
-
-def _json_default(value: Any) -> Any:
-    # numpy scalars and arrays without importing numpy here
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if isinstance(value, bytes):
-        return value.hex()
-    if hasattr(value, "value"):  # enums
-        return value.value
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def _finite(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
-
-
-def strict_json_text(payload: Any, indent: int | None = None) -> str:
-    """Strict JSON text (NaN/inf become null, which JSON readers like Foxglove accept).
-
-    Also for result files (report.json, summary.json): a strict reader must be able to load
-    them, and a non-finite number there means "no value".
-    """
-    separators = (",", ":") if indent is None else None
-    try:
-        return json.dumps(
-            payload, indent=indent, separators=separators, allow_nan=False, default=_json_default
-        )
-    except ValueError:
-        plain = json.loads(json.dumps(payload, default=_json_default))  # NaN survives here
-        return json.dumps(_finite(plain), indent=indent, separators=separators, allow_nan=False)
-
-
-def encode_json(payload: Any) -> bytes:
-    """Strict compact JSON bytes of an MCAP message (see strict_json_text)."""
-    return strict_json_text(payload).encode()
+def topic_schema_name(topic: str) -> str:
+    """The default schema name of a JSON topic: `/robot/tick` -> `robot.tick`."""
+    return topic.strip("/").replace("/", ".") or "root"
 
 
 class McapLog:
-    """Write topics of JSON messages to an MCAP file that survives a crash."""
+    """Write topics to an MCAP file that survives a crash (and to a live view, if given)."""
 
     def __init__(
         self,
-        path: str | Path,
+        path: str | Path | None,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
         fsync_interval_s: float = DEFAULT_FSYNC_INTERVAL_S,
         compression: CompressionType = CompressionType.ZSTD,
+        clock: LogClock | None = None,
+        live: MessageSink | None = None,
+        metadata: Mapping[str, str] | None = None,
     ) -> None:
-        self.path = Path(path)
-        self.journal_path = journal_path_for(self.path)
-        self.fsync_interval_s = fsync_interval_s
-        self._file = open(self.path, "wb")  # noqa: SIM115 - kept open for the mission
-        self._journal = open(self.journal_path, "w", encoding="utf-8")  # noqa: SIM115
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=compression)
-        self._writer.start(profile="", library="spibot")
-        self._channels: dict[str, int] = {}
+        self.clock = clock or LogClock()
+        file_metadata = {"epoch_unix_ns": str(self.clock.epoch_ns), **(metadata or {})}
+        self._file = (
+            None
+            if path is None
+            else McapFileSink(path, file_metadata, chunk_size, fsync_interval_s, compression)
+        )
+        self._sinks: list[MessageSink] = [s for s in (self._file, live) if s is not None]
         self._sequence: dict[str, int] = {}
-        self._last_sync = time.monotonic()
         self.messages_written = 0
-        self.syncs = 0
-        self._closed = False
 
-    def add_topic(self, topic: str, schema: dict) -> None:
-        """Register a topic with an explicit JSON schema (else derived from its first message)."""
-        if topic in self._channels:
+    @property
+    def path(self) -> Path | None:
+        return None if self._file is None else self._file.path
+
+    @property
+    def journal_path(self) -> Path | None:
+        return None if self._file is None else self._file.journal_path
+
+    @property
+    def syncs(self) -> int:
+        return 0 if self._file is None else self._file.syncs
+
+    def has_topic(self, topic: str) -> bool:
+        return topic in self._sequence
+
+    def add_topic(self, topic: str, schema: dict, schema_name: str | None = None) -> None:
+        """Register a JSON topic with an explicit JSON schema (else derived from its first
+        message). Raises ValueError for a schema Foxglove could not read."""
+        if topic in self._sequence:
             return
-        schema_id = self._writer.register_schema(
-            name=topic.strip("/").replace("/", ".") or "root",
-            encoding="jsonschema",
-            data=json.dumps(schema).encode(),
+        problems = foxglove_schema_problems(schema)
+        if problems:
+            raise ValueError(f"schema of {topic}: " + "; ".join(problems))
+        name = schema_name or topic_schema_name(topic)
+        self._add_channel(
+            ChannelSpec(topic, name, "jsonschema", json.dumps(schema).encode(), "json")
         )
-        self._channels[topic] = self._writer.register_channel(
-            topic=topic, message_encoding="json", schema_id=schema_id
-        )
-        self._sequence[topic] = 0
+
+    def _add_channel(self, spec: ChannelSpec) -> None:
+        for sink in self._sinks:
+            sink.add_channel(spec)
+        self._sequence[spec.topic] = 0
 
     def write(self, topic: str, t: float, payload: dict) -> int:
-        """Log one message at time t (s); returns its sequence number on the topic."""
-        if topic not in self._channels:
+        """Log one JSON message at time t (s); returns its sequence number on the topic."""
+        if topic not in self._sequence:
             self.add_topic(topic, schema_for(payload))
+        return self._emit(topic, t, encode_json(payload))
+
+    def add_message_topic(self, topic: str, message_type: type[FoxgloveMessage]) -> None:
+        """Register a topic of a Foxglove message type (else done by its first message)."""
+        if topic in self._sequence:
+            return
+        schema = message_type.get_schema()
+        spec = ChannelSpec(topic, schema.name, schema.encoding, bytes(schema.data), "protobuf")
+        self._add_channel(spec)
+
+    def declare_events(self) -> None:
+        """Register `/events` and `/log` now (else done by the first event)."""
+        self.add_topic(EVENTS_TOPIC, EVENT_SCHEMA)
+        self.add_message_topic(LOG_TOPIC, Log)
+
+    def write_message(self, topic: str, t: float, message: FoxgloveMessage) -> int:
+        """Log one Foxglove message (protobuf, its SDK schema) at time t (s)."""
+        if topic not in self._sequence:
+            self.add_message_topic(topic, type(message))
+        return self._emit(topic, t, message.encode())
+
+    def _emit(self, topic: str, t: float, data: bytes) -> int:
         seq = self._sequence[topic]
         self._sequence[topic] = (seq + 1) % 2**32
-        stamp = max(0, int(t * 1e9))
-        self._writer.add_message(
-            self._channels[topic], stamp, encode_json(payload), stamp, sequence=seq
-        )
+        stamp = self.clock.stamp_ns(t)
+        for sink in self._sinks:
+            sink.write(topic, stamp, seq, data)
         self.messages_written += 1
-        now = time.monotonic()
-        if now - self._last_sync >= self.fsync_interval_s:
-            self.sync(now)
         return seq
 
-    def sync(self, now: float | None = None) -> None:
+    def sync(self) -> None:
         """Close the open chunk, flush and fsync: everything written so far is on disk."""
-        self._writer.flush()
-        os.fsync(self._file.fileno())
-        self._last_sync = time.monotonic() if now is None else now
-        self.syncs += 1
+        if self._file is not None:
+            self._file.sync()
 
     def mark_event(self, t: float, kind: str, **data: Any) -> None:
-        """A mission/safety event: journal record (fsynced) + /events message, synced at once."""
+        """A mission/safety event: /events + /log messages, synced at once, + journal record."""
         record = {"t": t, "kind": kind, **data}
-        # MCAP first, journal second: whatever the journal lists is already durable in the
-        # MCAP too, even if the process dies between the two.
+        self.declare_events()
         self.write(EVENTS_TOPIC, t, record)
-        self.sync()
-        self._journal.write(encode_json(record).decode() + "\n")
-        self._journal.flush()
-        os.fsync(self._journal.fileno())
+        self.write_message(LOG_TOPIC, t, event_log(self.clock, record))
+        if self._file is not None:
+            # MCAP first, journal second: whatever the journal lists is already durable in
+            # the MCAP too, even if the process dies between the two.
+            self._file.sync()
+            self._file.journal(encode_json(record).decode())
 
     def close(self) -> None:
-        """Write summary and footer (a complete, indexed MCAP)."""
-        if self._closed:
-            return
-        self._closed = True
-        self._writer.finish()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
-        self._journal.close()
+        """Write the file's summary and footer (a complete, indexed MCAP).
+
+        A live sink belongs to whoever made it and stays open.
+        """
+        if self._file is not None:
+            self._file.close()
 
     def __enter__(self) -> McapLog:
         return self
@@ -184,16 +198,31 @@ class McapLog:
         self.close()
 
 
+def _payload(channel: Channel, data: bytes) -> Any:
+    return json.loads(data) if channel.message_encoding == "json" else bytes(data)
+
+
 def read_log(path: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, float, Any]]:
-    """(topic, t, payload) in file order; stops quietly at a truncated or corrupt tail."""
+    """(topic, t, payload) in file order; stops quietly at a truncated or corrupt tail.
+
+    t is mission seconds (the file's epoch taken off); a JSON payload is decoded, any other
+    (protobuf) is given as its bytes.
+    """
+    clock = LogClock()
+    channels: dict[int, Channel] = {}
     with open(path, "rb") as f:
-        reader = NonSeekingReader(f, validate_crcs=True)
         try:
-            for _schema, channel, message in reader.iter_messages(
-                topics=topics, log_time_order=False
-            ):
-                yield channel.topic, message.log_time / 1e9, json.loads(message.data)
-        except (McapError, CRCValidationError, struct.error, EOFError, ValueError):
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Metadata) and record.name == METADATA_NAME:
+                    clock = LogClock(int(record.metadata.get("epoch_unix_ns", "0")))
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    if topics is None or channel.topic in topics:
+                        data = _payload(channel, record.data)
+                        yield channel.topic, clock.seconds(record.log_time), data
+        except (McapError, CRCValidationError, struct.error, EOFError, ValueError, KeyError):
             return  # the torn tail of a crashed writer (or a corrupt chunk): stop there
 
 

@@ -18,6 +18,7 @@ from spibot.devices import RadioPort
 from spibot.link.endpoint import LinkEndpoint
 from spibot.link.keys import LinkKey
 from spibot.logs.link_topics import log_link_frames
+from spibot.logs.log_clock import LogClock
 from spibot.logs.mcap_log import McapLog
 from spibot.robot.devices import RobotDevices
 from spibot.robot.runtime import RobotRuntime, RuntimeParams, TickRecord
@@ -61,7 +62,9 @@ def run_onboard(
         raise ValueError("the robot's link needs its signing key (spibot keygen)")
     link = LinkEndpoint(radio, "robot", key=key)
     runtime = RobotRuntime(devices, link, planner, params)
-    log = McapLog(log_path) if log_path is not None else None
+    # Log times are Unix ns from the loop's start, as the sim missions' (Foxglove's timeline).
+    log_clock = LogClock.from_unix_s(time.time())
+    log = McapLog(log_path, clock=log_clock) if log_path is not None else None
     stats = LoopStats()
     t0 = clock()
     next_tick = t0

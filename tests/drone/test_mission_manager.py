@@ -162,8 +162,10 @@ class FakeLinkRobot:
     world: FakeWorld
     script: list[Attempt]
     outage: tuple[float, float] | None = None  # (from, to) both directions dropped
+    more_outages: list[tuple[float, float]] = field(default_factory=list)  # the same, more
     sent: list[tuple[float, object, float]] = field(default_factory=list)  # (t, msg, paid_out)
     received: list[tuple[float, object]] = field(default_factory=list)
+    texts: list[tuple[float, str]] = field(default_factory=list)  # STATUSTEXT sent (t, text)
     last_peer_heartbeat_t: float | None = None
     ticks: int = 0
     _queue: list[object] = field(default_factory=list)
@@ -174,10 +176,14 @@ class FakeLinkRobot:
     _next_status = 0.0
 
     def _up(self, t: float) -> bool:
-        return self.outage is None or not (self.outage[0] <= t < self.outage[1])
+        outages = [self.outage] if self.outage is not None else []
+        return not any(start <= t < end for start, end in outages + self.more_outages)
 
     def tick(self, t: float) -> None:
         self.ticks += 1
+
+    def send_text(self, text: str, t: float) -> None:
+        self.texts.append((t, text))
 
     def send(self, msg: object, t: float) -> None:
         self.sent.append((t, msg, self.world.paid_out))
@@ -227,10 +233,11 @@ def run(
     on_tick=None,
     physical_check: bool = True,
     mission_id: int | None = MISSION_ID,
+    more_outages: list[tuple[float, float]] | None = None,
     **world_kwargs,
 ):
     world = FakeWorld(np.random.default_rng(seed), **world_kwargs)
-    link = FakeLinkRobot(world, script, outage=outage)
+    link = FakeLinkRobot(world, script, outage=outage, more_outages=list(more_outages or []))
     params = params or DroneMissionParams()
     mgr = MissionManager(
         world,
@@ -502,6 +509,70 @@ def test_a_long_link_loss_while_lowering_reels_the_robot_up_and_waits_for_the_li
     phases = [tr["to"] for tr in s.transitions]
     assert phases[phases.index("retract") :][:4] == ["retract", "link_wait", "reposition", "lower"]
     assert s.outcome is Outcome.SUCCESS and s.attempts == 2
+
+
+def _drain_link_events(seen: list) -> callable:
+    """An on_tick hook: every tick, what `drain_link_events` hands the log, with the time."""
+    return lambda t, world, mgr: seen.extend((t, e) for e in mgr.drain_link_events())
+
+
+def test_when_the_link_returns_the_drone_tells_the_robot_how_long_it_was_cut_off():
+    t_start = _start_time([Attempt("grasp", 8.0)])
+    outage = (t_start + 2.0, t_start + 15.0)
+    mgr, _, link, _ = run([Attempt("grasp", 18.0)], outage=outage)
+    (event,) = mgr.summary().link_losses
+    ((t_text, text),) = link.texts  # once, when the robot is heard again
+    assert t_text == pytest.approx(event["t_restored"], abs=DT)
+    assert text == f"link lost {event['silence_s']:.1f} s (ground)"
+    assert event["silence_s"] == pytest.approx(13.0 + DT)  # from the last poll before it
+
+
+def test_link_events_are_drained_once_as_they_start_and_once_as_they_end():
+    t_start = _start_time([Attempt("grasp", 8.0)])
+    outage = (t_start + 2.0, t_start + 60.0)
+    seen: list = []
+    mgr, _, link, _ = run(
+        [Attempt("idle"), Attempt("grasp", 6.0)], outage=outage, on_tick=_drain_link_events(seen)
+    )
+    (final,) = mgr.summary().link_losses
+    (t_began, began), (t_ended, ended) = seen
+    # The start, as it was when the failsafe began (a copy: the give-up did not change it).
+    assert t_began == began.t_lost == final["t_lost"]
+    assert began.t_restored is None and began.state_restored is None
+    assert began.state_lost == "ground" and began.response == "hold"
+    # The end, once the robot was heard again: the summary's final version of the loss.
+    assert ended.to_dict() == final and ended.response == "hold_then_retract"
+    assert ended.t_restored <= t_ended < ended.t_restored + 2 * DT
+    assert [text for _, text in link.texts] == [f"link lost {final['silence_s']:.1f} s (ground)"]
+    assert mgr.drain_link_events() == []
+
+
+def test_a_loss_still_under_way_at_the_end_is_drained_once_and_sends_no_text():
+    _, _, first, _ = run([Attempt("grasp", 8.0)])
+    t_grasp = next(t for t, m in first.received if isinstance(m, GraspConfirmed))
+    seen: list = []
+    mgr, _, link, _ = run(
+        [Attempt("grasp", 8.0)], outage=(t_grasp + 1.0, 1e9), on_tick=_drain_link_events(seen)
+    )
+    assert mgr.summary().outcome is Outcome.SUCCESS
+    ((_, event),) = seen
+    assert event.state_lost == "lift" and event.response == "lift_continues"
+    assert event.t_restored is None and link.texts == []
+
+
+def test_undrained_link_events_keep_the_newest(monkeypatch):
+    monkeypatch.setattr("spibot.drone.mission_manager.MAX_UNDRAINED_LINK_EVENTS", 3)
+    t_start = _start_time([Attempt("grasp", 8.0)])
+    outages = [(t_start + 1.0, t_start + 8.0), (t_start + 10.0, t_start + 17.0)]
+    mgr, _, link, _ = run([Attempt("grasp", 20.0)], more_outages=outages)
+    first, second = mgr.summary().link_losses
+    newest = mgr.drain_link_events()  # 4 queued, nobody drained: the oldest start is gone
+    assert [e.to_dict() for e in newest[1:]] == [
+        {**second, "t_restored": None, "silence_s": None, "state_restored": None},
+        second,
+    ]
+    assert newest[0].to_dict() == first
+    assert len(link.texts) == 2
 
 
 # --- command scope, heartbeat ------------------------------------------------------------------

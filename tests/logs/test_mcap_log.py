@@ -46,10 +46,12 @@ def test_round_trip_schema_sequence_and_summary(tmp_path: Path):
     with open(path, "rb") as f:  # a finished file has a summary (indexed, seekable readers)
         reader = make_reader(f)
         summary = reader.get_summary()
-        assert summary.statistics.message_count == 12
-        schemas = {s.name: json.loads(s.data) for s in summary.schemas.values()}
-        assert schemas["a"]["properties"]["i"] == {"type": "number"}
-        assert all(c.message_encoding == "json" for c in summary.channels.values())
+        assert summary.statistics.message_count == 13  # 10 + 1 + the event on /events and /log
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert json.loads(schemas["a"].data)["properties"]["i"] == {"type": "number"}
+        encodings = {c.topic: c.message_encoding for c in summary.channels.values()}
+        assert encodings == {"/a": "json", "/b": "json", "/events": "json", "/log": "protobuf"}
+        assert schemas["foxglove.Log"].encoding == "protobuf"
         seqs = [m.sequence for _, c, m in reader.iter_messages(topics=["/a"])]
         assert seqs == list(range(10))
 
@@ -108,3 +110,100 @@ def test_write_is_cheap_enough_to_count_syncs(tmp_path: Path):
     log.mark_event(10.0, "abort", reason="unsafe")
     assert log.syncs == 1
     log.close()
+
+
+def test_unix_epoch_stamps_foxglove_messages_and_mission_seconds_back(tmp_path: Path, decode):
+    from foxglove.messages import FrameTransform, FrameTransforms, Vector3
+
+    from spibot.logs.log_clock import LogClock
+
+    path = tmp_path / "e.mcap"
+    clock = LogClock.from_unix_s(1_750_000_000.25)
+    assert clock.epoch_ns == 1_750_000_000_250_000_000  # whole nanoseconds, no float drift
+    with McapLog(path, clock=clock, metadata={"scenario": "flat"}) as log:
+        log.write("/a", 0.5, {"x": 1.0})
+        tf = FrameTransform(
+            parent_frame_id="world", child_frame_id="robot", translation=Vector3(x=2)
+        )
+        log.write_message("/tf", 1.5, FrameTransforms(transforms=[tf]))
+        log.mark_event(2.0, "mission_end", success=True)
+    got = list(read_log(path))
+    assert [(topic, t) for topic, t, _ in got] == [
+        ("/a", 0.5),
+        ("/tf", 1.5),
+        ("/events", 2.0),
+        ("/log", 2.0),
+    ]
+    assert isinstance(got[1][2], bytes)  # protobuf payloads come as their bytes
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        (meta,) = reader.iter_metadata()
+        assert meta.name == "spibot.log"
+        assert meta.metadata == {"epoch_unix_ns": str(clock.epoch_ns), "scenario": "flat"}
+        stamps = {c.topic: m.log_time for _, c, m in reader.iter_messages()}
+        assert stamps["/a"] == clock.epoch_ns + 500_000_000
+        messages = {c.topic: (s, m) for s, c, m in reader.iter_messages()}
+    schema, message = messages["/tf"]
+    assert schema.name == "foxglove.FrameTransforms"
+    decoded = decode(schema, message.data)
+    assert decoded["transforms"][0]["childFrameId"] == "robot"
+    assert decoded["transforms"][0]["translation"] == {"x": 2.0}
+    schema, message = messages["/log"]
+    line = decode(schema, message.data)
+    assert line["message"] == "mission_end success=True" and line["name"] == "events"
+    assert line["level"] == "INFO"
+    assert line["timestamp"].startswith("2025-06-15T15:06:42")  # epoch + 2 s, UTC
+
+
+def test_explicit_schemas_must_be_foxglove_readable(tmp_path: Path):
+    import pytest
+
+    with McapLog(tmp_path / "s.mcap") as log:
+        log.add_topic("/ok", {"type": "object", "properties": {"v": {"type": "number"}}}, "x.Ok")
+        with pytest.raises(ValueError, match="/bad"):
+            bad = {"v": {"type": ["number", "null"]}}
+            log.add_topic("/bad", {"type": "object", "properties": bad})
+        log.write("/ok", 0.0, {"v": 1.0})
+    with open(tmp_path / "s.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert [s.name for s in summary.schemas.values()] == ["x.Ok"]
+
+
+class _Recorder:
+    """A sink that keeps what it is given (stands in for the live server)."""
+
+    def __init__(self) -> None:
+        self.channels: list = []
+        self.messages: list = []
+
+    def add_channel(self, spec) -> None:
+        self.channels.append(spec)
+
+    def write(self, topic: str, stamp_ns: int, sequence: int, data: bytes) -> None:
+        self.messages.append((topic, stamp_ns, sequence, data))
+
+    def close(self) -> None:
+        raise AssertionError("McapLog must not close a sink it did not open")
+
+
+def test_a_live_sink_gets_the_file_bytes_and_a_log_without_path_writes_no_file(tmp_path: Path):
+    live = _Recorder()
+    path = tmp_path / "both.mcap"
+    with McapLog(path, live=live) as log:
+        log.write("/a", 0.1, {"i": 1})
+        log.mark_event(0.2, "mission_start", seed=3)
+    assert [c.topic for c in live.channels] == ["/a", "/events", "/log"]
+    assert [c.message_encoding for c in live.channels] == ["json", "json", "protobuf"]
+    assert live.messages[0] == ("/a", 100_000_000, 0, b'{"i":1}')
+    with open(path, "rb") as f:
+        in_file = [
+            (c.topic, m.log_time, m.sequence, m.data) for _, c, m in make_reader(f).iter_messages()
+        ]
+    assert in_file == live.messages
+    alone = _Recorder()
+    with McapLog(None, live=alone) as log:
+        log.write("/a", 0.1, {"i": 1})
+        log.mark_event(0.2, "mission_start", seed=3)
+        assert log.path is None and log.syncs == 0
+    assert len(alone.messages) == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["both.events.jsonl", "both.mcap"]

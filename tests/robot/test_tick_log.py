@@ -49,7 +49,9 @@ def test_tick_readings_sent_events_and_frames_round_trip(tmp_path):
         "link_failsafe",
     ]
     assert tick["action"] == "approaching" and tick["grasp_phase"] is None
-    assert messages["/robot/readings"][1]["ranges"] == [["front", 1.0, 0.8]]
+    assert messages["/robot/readings"][1]["ranges"] == [
+        {"sensor": "front", "t": 1.0, "distance_m": 0.8}
+    ]
     assert messages["/link/robot"][1] == {
         "direction": "tx",
         "msg_type": "HEARTBEAT",

@@ -10,6 +10,7 @@ from pathlib import Path
 from spibot.experiments.mission.config import MissionConfig
 from spibot.experiments.mission.hooks import MissionHooks
 from spibot.experiments.mission.judge import SuccessJudge
+from spibot.experiments.mission.live_view import LiveOptions, LiveView
 from spibot.experiments.mission.mission_log import MissionLog
 from spibot.experiments.mission.recorder import MissionRecorder
 from spibot.experiments.mission.report import MissionReport, build_report
@@ -37,6 +38,7 @@ def _fly(
     log: MissionLog,
     hooks: MissionHooks,
     max_sim_time_s: float,
+    view: LiveView | None = None,
 ) -> tuple[float, str | None]:
     """Tick the rig until the drone is done or time is up: (end time, divergence or None)."""
     t = 0.0
@@ -51,9 +53,35 @@ def _fly(
         truth = recorder.sample(t, tick.record, rig.world)
         log.tick(rig, tick, truth)
         hooks.after_tick(t, label, rig.world, tick.record)
+        if view is not None:
+            view.after_tick(t)  # pacing and the viewer: reads and sleeps only
         if rig.drone.done:
             break
     return t, None
+
+
+def _open_outputs(
+    log_path: Path | None,
+    live: LiveOptions | None,
+    rig: MissionRig,
+    spec: EpisodeSpec,
+    planner: str,
+    cfg: MissionConfig,
+) -> tuple[MissionLog, LiveView | None]:
+    """The mission's log and live view, open and serving (both closed again if one fails)."""
+    view = LiveView.open(live, rig.world) if live is not None and live.active else None
+    log: MissionLog | None = None
+    try:
+        log = MissionLog(log_path, rig, spec, planner, cfg, view.server if view else None)
+        if view is not None:
+            view.start()  # after the log declared its topics: clients see them all at once
+    except BaseException:
+        if log is not None:
+            log.close()
+        if view is not None:
+            view.close()
+        raise
+    return log, view
 
 
 def run_mission(
@@ -69,11 +97,15 @@ def run_mission(
     on_step: Callable[[SimWorld, TickRecord], None] | None = None,
     key: LinkKey | None = None,
     intruder: Iterable[IntruderFrame] | None = None,
+    live: LiveOptions | None = None,
 ) -> MissionResult:
     """Run one mission; returns the report dict (see docs/mission.md for its keys).
 
     `key`: the link's signing key (`spibot.link.keys.load_key`; default: one made for the run
-    from the seed); `intruder`: frames a third radio injects (`spibot.link.intruder`).
+    from the seed); `intruder`: frames a third radio injects (`spibot.link.intruder`);
+    `live`: a Foxglove WebSocket and/or MuJoCo's viewer while it runs, paced to real time
+    (`LiveOptions`; LiveViewError if it cannot open). Neither the log nor the live view
+    changes the mission: same seed, same report.
     """
     cfg = config or MissionConfig()
     spec = spec or sample_episode(scenario, seed)
@@ -82,10 +114,10 @@ def run_mission(
     recorder = MissionRecorder(cfg.trajectory_rate_hz)
     hooks = MissionHooks(on_tick, frame_callback, frame_period_s, on_step)
     judge = SuccessJudge(cfg.success_lift_m, cfg.success_hold_s, cfg.reeled_in_m)
-    log = MissionLog(log_path)
+    log, view = _open_outputs(log_path, live, rig, spec, planner, cfg)
     try:
         log.mission_start(spec, planner)
-        t_end, diverged = _fly(rig, recorder, log, hooks, cfg.max_sim_time_s)
+        t_end, diverged = _fly(rig, recorder, log, hooks, cfg.max_sim_time_s, view)
         rig.close()  # the mission's link is over: save the signing state now
         summary = rig.drone.summary()  # nothing changes it while the judge watches
         verdict = judge.judge(rig.world, summary.outcome, diverged)
@@ -104,3 +136,5 @@ def run_mission(
     finally:
         rig.close()  # again if the loop raised (a no-op when nothing changed since)
         log.close()
+        if view is not None:
+            view.close()
