@@ -129,6 +129,7 @@ def run_mission_command(
             frame_callback=recorder.capture if recorder else None,
             frame_period_s=recorder.frame_period_s if recorder else 0.1,
             on_step=recorder.note if recorder else None,
+            on_log=recorder.attach_log if recorder else None,
             key=key,
             intruder=frames,
             live=live,

@@ -30,7 +30,9 @@ import numpy as np
 
 from spibot.config import ConfigError
 from spibot.experiments.replay.scene import ReplayScene
-from spibot.experiments.replay.views import VIEWS, SceneRenderer
+from spibot.experiments.replay.views import DRONE_CAMERA, VIEWS, SceneRenderer
+from spibot.logs.camera_topics import log_camera_frame, pinhole_from_fovy
+from spibot.logs.mcap_log import McapLog
 from spibot.robot.runtime import TickRecord
 from spibot.sim.world import SimWorld
 
@@ -146,6 +148,9 @@ def mission_caption(t: float, record: TickRecord | None) -> list[str]:
     return [f"{head}   {robot}"]
 
 
+CAMERA_LOG_RATE_HZ = 5.0  # drone camera frames into the log: enough to follow, ~1 MB/min
+
+
 class MissionVideo:
     """A mission's video, streamed to `path` while the mission runs.
 
@@ -167,6 +172,8 @@ class MissionVideo:
         self._renderer: SceneRenderer | None = None
         self._record: TickRecord | None = None
         self._t0: float | None = None
+        self._camera_log: McapLog | None = None
+        self._t_next_camera = 0.0
 
     @property
     def frame_period_s(self) -> float:
@@ -177,6 +184,11 @@ class MissionVideo:
     def frames(self) -> int:
         """Frames written so far."""
         return 0 if self._encoder is None else self._encoder.frames
+
+    def attach_log(self, log: McapLog) -> None:
+        """Also write the drone camera's view into `log` (foxglove.CompressedImage with its
+        CameraCalibration) at CAMERA_LOG_RATE_HZ, when the video shows the drone view."""
+        self._camera_log = log
 
     def note(self, world: SimWorld, record: TickRecord) -> None:
         """The robot's latest tick (for the caption)."""
@@ -200,7 +212,23 @@ class MissionVideo:
         assert self._scene is not None and self._renderer is not None
         self._scene.show_world(world)
         frame = self._renderer.render(self._scene.data)
+        self._log_camera(float(world.data.time))
         return draw_caption(frame, mission_caption(float(world.data.time), self._record))
+
+    def _log_camera(self, t: float) -> None:
+        """The uncaptioned drone view into the log, as the drone's camera would see it."""
+        assert self._renderer is not None and self._scene is not None
+        view = self._renderer.last_drone_view
+        if self._camera_log is None or view is None or t < self._t_next_camera:
+            return
+        self._t_next_camera = t + 1.0 / CAMERA_LOG_RATE_HZ
+        ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(view, cv2.COLOR_RGB2BGR))
+        if not ok:
+            return
+        height, width = view.shape[:2]
+        fovy = float(self._scene.model.cam(DRONE_CAMERA).fovy[0])
+        fx, fy, cx, cy = pinhole_from_fovy(width, height, fovy)
+        log_camera_frame(self._camera_log, t, jpeg.tobytes(), width, height, fx, fy, cx, cy)
 
     def _start(self, world: SimWorld, t: float) -> None:
         self._scene = ReplayScene.for_world(world)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 import logging
 
 import imageio.v2 as imageio
@@ -121,16 +120,25 @@ def test_mission_command_writes_a_video_at_real_speed(tmp_path):
     assert abs(len(frames) / meta["fps"] - 2.0) <= 2 / meta["fps"]  # 2 s of mission
 
 
-def _command_passes_video_settings() -> bool:
-    from spibot.commands.mission import run_mission_command
+def test_a_rendered_mission_logs_the_drone_camera_for_foxglove(tmp_path):
+    from mcap.reader import make_reader
 
-    return "frame_period_s" in inspect.getsource(run_mission_command)
+    result = runner.invoke(app, [*_mission_args(tmp_path), "--video"])
+    assert result.exit_code == 0, result.output
+    images, calibrations = [], []
+    with open(tmp_path / "run" / "log.mcap", "rb") as fh:
+        for schema, channel, message in make_reader(fh).iter_messages(
+            topics=["/drone/camera/image", "/drone/camera/calibration"]
+        ):
+            bucket = images if channel.topic.endswith("image") else calibrations
+            bucket.append((schema.name, message.data))
+    assert images and len(images) == len(calibrations)
+    assert {name for name, _ in images} == {"foxglove.CompressedImage"}
+    assert {name for name, _ in calibrations} == {"foxglove.CameraCalibration"}
+    assert 8 <= len(images) <= 12  # 5 Hz over 2 s of mission
+    assert b"\xff\xd8" in images[0][1]  # a JPEG inside the protobuf message
 
 
-@pytest.mark.skipif(
-    not _command_passes_video_settings(),
-    reason="spibot/commands/mission.py does not pass the video settings to MissionVideo yet",
-)
 def test_mission_video_options_take_effect(tmp_path):
     options = ["--video", "--video-fps", "5", "--video-size", "320x180", "--video-view", "side"]
     result = runner.invoke(app, [*_mission_args(tmp_path), *options])

@@ -106,6 +106,11 @@ class MissionLog:
         if self._log is not None:
             self._log.mark_event(t, "sim_diverged", detail=detail)
 
+    @property
+    def mcap(self) -> McapLog | None:
+        """The open MCAP log (None when the mission logs nothing)."""
+        return self._log
+
     def tick(self, rig: MissionRig, tick: RigTick, truth: Truth | None) -> None:
         """One control tick; `truth` is given on the ticks the recorder sampled."""
         frames = [(name, endpoint.drain_frames()) for name, endpoint in rig.links()]

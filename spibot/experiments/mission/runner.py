@@ -17,6 +17,7 @@ from spibot.experiments.mission.report import MissionReport, build_report
 from spibot.experiments.mission.rig import MissionRig, build_rig
 from spibot.link.intruder import IntruderFrame
 from spibot.link.keys import LinkKey
+from spibot.logs.mcap_log import McapLog
 from spibot.robot.runtime import TickRecord
 from spibot.sim.world import SimulationDiverged, SimWorld
 from spibot.world.scenarios import EpisodeSpec, sample_episode
@@ -98,14 +99,16 @@ def run_mission(
     key: LinkKey | None = None,
     intruder: Iterable[IntruderFrame] | None = None,
     live: LiveOptions | None = None,
+    on_log: Callable[[McapLog], None] | None = None,
 ) -> MissionResult:
     """Run one mission; returns the report dict (see docs/mission.md for its keys).
 
     `key`: the link's signing key (`spibot.link.keys.load_key`; default: one made for the run
     from the seed); `intruder`: frames a third radio injects (`spibot.link.intruder`);
     `live`: a Foxglove WebSocket and/or MuJoCo's viewer while it runs, paced to real time
-    (`LiveOptions`; LiveViewError if it cannot open). Neither the log nor the live view
-    changes the mission: same seed, same report.
+    (`LiveOptions`; LiveViewError if it cannot open); `on_log`: called once with the open
+    MCAP log (e.g. the video writes the drone camera's frames into it). Neither the log nor
+    the live view changes the mission: same seed, same report.
     """
     cfg = config or MissionConfig()
     spec = spec or sample_episode(scenario, seed)
@@ -115,6 +118,8 @@ def run_mission(
     hooks = MissionHooks(on_tick, frame_callback, frame_period_s, on_step)
     judge = SuccessJudge(cfg.success_lift_m, cfg.success_hold_s, cfg.reeled_in_m)
     log, view = _open_outputs(log_path, live, rig, spec, planner, cfg)
+    if on_log is not None and log.mcap is not None:
+        on_log(log.mcap)
     try:
         log.mission_start(spec, planner)
         t_end, diverged = _fly(rig, recorder, log, hooks, cfg.max_sim_time_s, view)

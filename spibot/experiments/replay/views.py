@@ -35,17 +35,21 @@ class SceneRenderer:
         self._side = mujoco.MjvCamera()
         self._side.azimuth = SIDE_AZIMUTH_DEG
         self._side.elevation = SIDE_ELEVATION_DEG
+        self.last_drone_view: np.ndarray | None = None  # the drone camera's part of a frame
         self._robot = model.body("spibot").id
         self._target = model.body("target").id
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
         """A new (height, width, 3) uint8 frame of the data as it is (call mj_forward first)."""
+        self.last_drone_view = None
         if self.view == "drone":
-            return self._draw(data, DRONE_CAMERA)
+            self.last_drone_view = self._draw(data, DRONE_CAMERA)
+            return self.last_drone_view
         if self.view == "side":
             return self._draw(data, self._follow(data))
         frame = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        frame[:, : self.view_width] = self._draw(data, DRONE_CAMERA)
+        self.last_drone_view = self._draw(data, DRONE_CAMERA)
+        frame[:, : self.view_width] = self.last_drone_view
         frame[:, self.view_width :] = self._draw(data, self._follow(data))
         return frame
 
