@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
@@ -44,8 +44,6 @@ def fit_power_law(
 
 class ForceSensorParams(ParamsModel):
     """FSR402 on the tether platelet, read through a divider by an ADS1115."""
-
-    model_config = ConfigDict(extra="forbid")
 
     rate_hz: float = Field(50.0, gt=0, description="Sample rate (task brief; ADS1115 at 128 SPS).")
     mount_tau_s: float = Field(

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from spibot.config import ParamsModel
 from spibot.core import leg_geometry as geo
@@ -31,8 +31,6 @@ LIFT_FULL_AT_STRIDE = 0.5  # swing lift reaches full height at half of the full 
 
 class GaitParams(ParamsModel):
     """Tripod-gait parameters; defaults from reference/hardware.md's walking-speed estimates."""
-
-    model_config = ConfigDict(extra="forbid")
 
     period_s: float = Field(
         0.6, gt=0, description="Full gait cycle (ref: T = 0.6 s -> ~0.21 m/s with a 30 deg swing)."

@@ -13,15 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core import leg_geometry as geo
 
 
 class GraspCheckParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     stall_threshold_rad: float = Field(
         np.deg2rad(8.0),
         gt=0,

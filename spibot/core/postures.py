@@ -17,7 +17,7 @@ from __future__ import annotations
 from enum import StrEnum
 
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core import leg_geometry as geo
@@ -35,8 +35,6 @@ class Posture(StrEnum):
 
 class PostureParams(ParamsModel):
     """Lift angle of every leg in each posture, rad."""
-
-    model_config = ConfigDict(extra="forbid")
 
     stabilizing_lift_rad: float = Field(
         0.5, description="Feet 256 mm out from the middle coxas, body 75 mm up: wide and low."

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from spibot.config import ParamsModel
 from spibot.core.actions import SELECTABLE_ACTIONS, Action
@@ -75,8 +75,6 @@ MAX_WEIGHT = 1e6
 
 class SelectionParams(ParamsModel):
     """Parameters of the affordance x goal-proximity rule (none of them given by the paper)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     C_a: float = Field(
         DEFAULT_C_A,

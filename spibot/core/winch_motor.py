@@ -17,7 +17,7 @@ from spibot.config import ParamsModel
 class WinchMotorSpec(ParamsModel):
     """MX-64AR at 11.1 V driving a drum of `drum_radius_m`."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     no_load_rpm: float = Field(58.0, gt=0.0, description="MX-64AR at 11.1 V (HW).")
     stall_torque_nm: float = Field(5.5, gt=0.0, description="MX-64AR at 11.1 V (HW).")

@@ -6,7 +6,7 @@ Defaults trace to ../shared/reference/*.md (HW = hardware.md, LINK = link.md) or
 
 from __future__ import annotations
 
-from pydantic import ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
@@ -15,8 +15,6 @@ from spibot.core.winch_motor import WinchMotorSpec
 
 class DroneMissionParams(ParamsModel):
     """Everything the drone's mission manager is tuned by (YAML section `drone`)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     # --- geometry of the mission ----------------------------------------------------------
     hover_altitude_m: float = Field(

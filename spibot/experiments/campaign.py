@@ -35,7 +35,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from spibot.config import (
     ConfigError,
@@ -85,8 +85,6 @@ def _inner_error(error: ValidationError, prefix: str) -> str:
 
 class SuiteEntry(ParamsModel):
     """One condition of a suite."""
-
-    model_config = ConfigDict(extra="forbid")
 
     scenario: str = Field(description="Scenario name (spibot.world.scenarios.SCENARIO_NAMES).")
     sea_state: Literal["SS2", "SS3", "SS4"] | None = Field(
@@ -141,8 +139,6 @@ class SuiteEntry(ParamsModel):
 
 class Suite(ParamsModel):
     """A named list of weighted conditions."""
-
-    model_config = ConfigDict(extra="forbid")
 
     name: str = Field(description="Suite name (tables, summary.json).")
     description: str = Field("", description="What the suite is for.")

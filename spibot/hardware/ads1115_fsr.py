@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from spibot.config import ParamsModel
 from spibot.devices import ForceReading
@@ -60,8 +60,6 @@ DataRate = Literal[8, 16, 32, 64, 128, 250, 475, 860]
 
 class Ads1115Config(ParamsModel):
     """I2C address and ADC settings of the FSR channel."""
-
-    model_config = ConfigDict(extra="forbid")
 
     i2c_bus: int = Field(
         1, ge=0, description="Jetson header pins 3/5 = I2C bus 1 (HW: IMU there too)."

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.devices import RangeReading
@@ -73,8 +73,6 @@ class JetsonGpio:
 
 
 class SensorPins(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     trigger_pin: int = Field(description="Output to Trig (3.3 V is enough for the module).")
     echo_pin: int = Field(description="Input from Echo through a 5 V -> 3.3 V divider/shifter.")
 
@@ -89,8 +87,6 @@ def _default_sensors() -> dict[str, SensorPins]:
 
 class HcSr04Config(ParamsModel):
     """Pins and timing of the ultrasonic sensors."""
-
-    model_config = ConfigDict(extra="forbid")
 
     sensors: dict[str, SensorPins] = Field(
         default_factory=_default_sensors,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Literal, Protocol
 
 import numpy as np
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from spibot.config import ParamsModel
 from spibot.core.leg_geometry import JOINT_NAMES
@@ -49,8 +49,6 @@ class SerialPortLike(Protocol):
 
 class JointServoConfig(ParamsModel):
     """How one joint maps onto its servo: units = 500 + offset + direction * (q - zero) / 0.24deg."""
-
-    model_config = ConfigDict(extra="forbid")
 
     servo_id: int = Field(ge=0, le=253, description="Bus ID (HW: 0-253; 254 is broadcast).")
     direction: Literal[1, -1] = Field(
@@ -82,8 +80,6 @@ def _default_joints() -> dict[str, JointServoConfig]:
 
 class HiwonderBusConfig(ParamsModel):
     """Serial line and per-joint servo mapping of the leg bus."""
-
-    model_config = ConfigDict(extra="forbid")
 
     port: str = Field(
         "/dev/ttyTHS1",

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
@@ -60,8 +60,6 @@ _AXES = {
 
 class Mpu6050Config(ParamsModel):
     """I2C address, ranges, filter and mounting of the IMU."""
-
-    model_config = ConfigDict(extra="forbid")
 
     i2c_bus: int = Field(1, ge=0, description="HW: MPU6050 on I2C bus 1 (JetHexa).")
     address: int = Field(0x68, ge=0x68, le=0x69, description="HW: 0x68 (AD0 low).")

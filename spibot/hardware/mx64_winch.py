@@ -29,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.winch_motor import WinchMotorSpec
@@ -70,8 +70,6 @@ class WinchError(RuntimeError):
 
 class Mx64WinchConfig(ParamsModel):
     """Winch servo, drum and line limits."""
-
-    model_config = ConfigDict(extra="forbid")
 
     port: str = Field("/dev/ttyUSB0", description="USB-RS485 adapter (U2D2) on the drone (est.).")
     baud: int = Field(57600, gt=0, description="Factory Baud Rate 1 = 57600 (HW).")

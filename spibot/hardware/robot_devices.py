@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel, load_model
 from spibot.hardware.ads1115_fsr import Ads1115Config, Ads1115Fsr
@@ -40,8 +40,6 @@ __all__ = [
 class ServoDirectionPins(ParamsModel):
     """Two GPIOs switching the half-duplex transceiver of the servo line (HW)."""
 
-    model_config = ConfigDict(extra="forbid")
-
     tx_enable_pin: int = Field(
         13, description="BOARD pin driving TX_CON (Hiwonder's Pi board uses pin 13; est. wiring)."
     )
@@ -53,8 +51,6 @@ class ServoDirectionPins(ParamsModel):
 
 class HardwareConfig(ParamsModel):
     """Everything the drivers need to find the real parts."""
-
-    model_config = ConfigDict(extra="forbid")
 
     gpio_mode: str = Field("BOARD", description="Jetson.GPIO pin numbering: header pin numbers.")
     servo_bus: HiwonderBusConfig = Field(default_factory=HiwonderBusConfig)

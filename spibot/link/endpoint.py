@@ -25,7 +25,7 @@ from __future__ import annotations
 import logging
 from typing import Literal
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 from pymavlink.dialects.v20 import common as mavlink2
 
 from spibot.config import ParamsModel
@@ -52,8 +52,6 @@ log = logging.getLogger(__name__)
 
 class EndpointParams(ParamsModel):
     """Timing and limits of a LinkEndpoint."""
-
-    model_config = ConfigDict(extra="forbid")
 
     heartbeat_period_s: float = Field(1.0, gt=0, description="HEARTBEAT at 1 Hz (link.md)")
     link_timeout_s: float = Field(

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from pydantic import ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 from pymavlink.dialects.v20 import common as mavlink2
 
 from spibot.config import ParamsModel
@@ -48,8 +48,6 @@ TOWARDS = {"robot": DRONE_TO_ROBOT, "drone": ROBOT_TO_DRONE}  # receiving side -
 
 class LinkParams(ParamsModel):
     """Simulated SiK radio link (defaults: normal use, link.md figures)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     air_rate_bps: float = Field(64000.0, gt=0, description="SiK default air rate 64 kbps (link.md)")
     usable_fraction: float = Field(

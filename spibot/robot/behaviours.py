@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.actions import Action
@@ -25,8 +25,6 @@ CLOSED_GRASP_PHASES = ("closing", "judging", "holding")
 
 
 class BehaviourParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     gait: GaitParams = Field(default_factory=GaitParams)
     postures: PostureParams = Field(default_factory=PostureParams)
     grasp_check: GraspCheckParams = Field(default_factory=GraspCheckParams)

@@ -36,7 +36,7 @@ from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
 from spibot.config import ParamsModel
 from spibot.core.actions import Action
@@ -103,8 +103,6 @@ class Mode(StrEnum):
 
 
 class RuntimeParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     tick_s: float = Field(
         CONTROL_PERIOD_S, gt=0, description="50 Hz, as the JetHexa's own control loop."
     )

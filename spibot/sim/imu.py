@@ -12,7 +12,7 @@ from typing import Literal
 
 import mujoco
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
@@ -23,8 +23,6 @@ from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
 class ImuParams(ParamsModel):
     """MPU6050 (datasheet figures; HW reference IMU section) as configured on the robot."""
-
-    model_config = ConfigDict(extra="forbid")
 
     rate_hz: float = Field(
         100.0, gt=0, description="Sample rate read by the robot (task: ~100 Hz)."

@@ -8,7 +8,7 @@ of the world that read them: `sim.winch` (winch), `sim.sensors` (faults), `sim.w
 
 from __future__ import annotations
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.sim.winch import SimWinchParams
@@ -17,8 +17,6 @@ from spibot.world.faults import SensorFaults
 
 class WorldParams(ParamsModel):
     """Everything of the simulated world that is not in the scene or the episode spec."""
-
-    model_config = ConfigDict(extra="forbid")
 
     winch: SimWinchParams = Field(default_factory=SimWinchParams)
     faults: SensorFaults = Field(default_factory=SensorFaults)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.constants import PHYSICS_TIMESTEP_S
@@ -27,8 +27,6 @@ ROBOT_FILE = "spibot.xml"
 
 class SceneOptions(ParamsModel):
     """Placement of the mission parts common to every scenario."""
-
-    model_config = ConfigDict(extra="forbid")
 
     target_xy: tuple[float, float] = Field(
         (1.0, 0.0), description="Target centre on the ground, m (paper: robot set down ~1 m away)."

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.leg_geometry import JOINT_NAMES, N_JOINTS
@@ -23,8 +23,6 @@ from spibot.core.leg_geometry import JOINT_NAMES, N_JOINTS
 
 class ServoParams(ParamsModel):
     """HX-35H figures (reference/hardware.md)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     max_speed_radps: float = Field(
         np.deg2rad(60.0) / 0.18, gt=0, description="No-load speed 0.18 s/60 deg at 11.1 V."

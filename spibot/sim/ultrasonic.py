@@ -14,7 +14,7 @@ from typing import Literal
 
 import mujoco
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.devices import RangeReading
@@ -24,8 +24,6 @@ from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
 class HcSr04ModelParams(ParamsModel):
     """HC-SR04 (HW reference, HC-SR04 section) and the beam model used to simulate it."""
-
-    model_config = ConfigDict(extra="forbid")
 
     min_range_m: float = Field(0.02, gt=0, description="Blind zone edge (HW: 2 cm).")
     max_range_m: float = Field(4.0, gt=0, description="Farthest echo (HW: 4 m).")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.winch_motor import WinchMotorSpec
@@ -20,8 +20,6 @@ from spibot.devices import WinchReading
 
 class SimWinchParams(ParamsModel):
     """The simulated winch: its motor, the line on the drum and the current sensing."""
-
-    model_config = ConfigDict(extra="forbid")
 
     motor: WinchMotorSpec = Field(
         default_factory=WinchMotorSpec,

@@ -38,7 +38,7 @@ WMO_SIGNIFICANT_WAVE_HEIGHT_M: dict[str, tuple[float, float]] = {
 class DofMotion(ParamsModel):
     """One degree of freedom: equivalent single-sine amplitude and dominant period."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     amplitude: float = Field(
         0.0, ge=0.0, description="Equivalent single-sine amplitude (m or rad); std = amp/sqrt(2)."
@@ -102,7 +102,7 @@ SEA_STATE_PRESETS: dict[str, dict[str, DofMotion]] = {
 class DeckMotionParams(ParamsModel):
     """Deck motion: a preset by sea state plus optional per-DOF overrides."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     sea_state: SeaState = Field(
         "SS0",

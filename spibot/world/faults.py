@@ -24,7 +24,7 @@ from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
-from pydantic import ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from spibot.config import ParamsModel
 
@@ -50,8 +50,6 @@ DROPPED = _Dropped()
 
 class FaultSpec(ParamsModel):
     """One sensor's fault: its kind, when it starts and ends, and its knobs."""
-
-    model_config = ConfigDict(extra="forbid")
 
     kind: FaultKind = Field("ok", description="Fault type (PX4 failure-injection vocabulary).")
     start_s: float = Field(0.0, ge=0.0, description="Sim time the fault begins (s).")
@@ -91,8 +89,6 @@ class FaultSpec(ParamsModel):
 
 class SensorFaults(ParamsModel):
     """Fault specs for every robot sensor (all `ok` by default)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     us_front: FaultSpec = Field(default_factory=FaultSpec, description="Front HC-SR04.")
     us_rear: FaultSpec = Field(default_factory=FaultSpec, description="Rear HC-SR04.")

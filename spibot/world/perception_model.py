@@ -57,7 +57,7 @@ class PerceptionTruth:
 class PerceptionParams(ParamsModel):
     """Camera, detector noise and delivery of the drone's target observations."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     rate_hz: float = Field(15.0, gt=0.0, le=60.0, description="Detection rate (SIM: 10-20 Hz).")
     latency_s: tuple[float, float] = Field(

@@ -46,7 +46,7 @@ TWO_PI = 2.0 * np.pi
 class ScenarioParams(ParamsModel):
     """Everything that defines a scenario; the random parts are ranges drawn per episode."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     name: str = Field(description="Scenario name.")
     description: str = Field("", description="What the scenario stands for.")

@@ -31,7 +31,7 @@ _CHUNK_S = 60.0  # lazy extension step: draws happen in fixed-size blocks -> ord
 class WindParams(ParamsModel):
     """Mean wind and gusts (Dryden-like, first order)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     mean_speed_mps: float = Field(0.0, ge=0.0, le=30.0, description="Mean horizontal speed.")
     direction_rad: float = Field(
@@ -183,7 +183,7 @@ class WindField:
 class DroneHoverParams(ParamsModel):
     """A hovering multirotor's position loop and drag (all est.; docs/parameters.md)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     mass_kg: float = Field(
         8.0,

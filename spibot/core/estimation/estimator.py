@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from enum import StrEnum
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.dwell import Dwell
@@ -41,8 +41,6 @@ class MissionEvent(StrEnum):
 
 
 class EstimatorParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     ultrasonic: UltrasonicParams = Field(default_factory=UltrasonicParams)
     load: TetherLoadParams = Field(default_factory=TetherLoadParams)
     fallback: FallbackParams = Field(default_factory=FallbackParams)

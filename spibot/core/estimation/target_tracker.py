@@ -18,7 +18,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Protocol
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.angles import wrap_angle
@@ -42,8 +42,6 @@ class PoseLike(Protocol):
 
 
 class TrackerParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     speed_efficiency: float = Field(
         0.9,
         gt=0,

@@ -16,7 +16,7 @@ import math
 from collections import deque
 from enum import StrEnum
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
@@ -35,8 +35,6 @@ class ForceHealth(StrEnum):
 
 
 class TetherLoadParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     nominal_slack_counts: float = Field(
         0.0,
         description="Unloaded FSR (~10 MOhm) over a 10 kOhm pull-down reads ~5 mV = ~0 counts "
@@ -265,8 +263,6 @@ class TetherLoadClassifier:
 
 
 class FallbackParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     ground_max_m: float = Field(
         0.35, gt=0, description="Range to ground 'short' when standing (open height 225 mm, HW)."
     )

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
@@ -52,8 +52,6 @@ def _cross(a: Vec3, b: Vec3) -> Vec3:
 
 
 class TiltParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     kp: float = Field(
         1.0,
         gt=0,

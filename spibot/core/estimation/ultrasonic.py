@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections import deque
 from enum import StrEnum
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.dwell import Dwell
@@ -31,8 +31,6 @@ class RangeHealth(StrEnum):
 
 
 class UltrasonicParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     min_range_m: float = Field(0.02, gt=0, description="HC-SR04 blind zone 2 cm (HW).")
     max_range_m: float = Field(4.0, gt=0, description="HC-SR04 maximum range 4 m (HW).")
     target_margin_m: float = Field(

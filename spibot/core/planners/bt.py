@@ -15,7 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 import py_trees
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.actions import Action
@@ -29,8 +29,6 @@ Status = py_trees.common.Status
 
 
 class BtParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     selection: SelectionParams = Field(
         default_factory=SelectionParams, description="C_a, C_d, T_d, D used for s_a, s_d."
     )

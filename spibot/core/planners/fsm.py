@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import ConfigDict, Field
+from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.actions import Action
@@ -32,8 +32,6 @@ from spibot.core.selection import SelectionParams
 
 
 class FsmParams(ParamsModel):
-    model_config = ConfigDict(extra="forbid")
-
     selection: SelectionParams = Field(
         default_factory=SelectionParams, description="C_a, C_d, T_d, D used for s_a, s_d."
     )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import AwareDatetime, ConfigDict, Field
+from pydantic import AwareDatetime, Field
 
 from spibot.config import ParamsModel
 from spibot.core.selection import SelectionParams
@@ -14,8 +14,6 @@ from spibot.sim.world import WorldParams
 
 class MissionLogParams(ParamsModel):
     """What the mission's MCAP log (and the live view) carries beyond the programs' topics."""
-
-    model_config = ConfigDict(extra="forbid")
 
     epoch: AwareDatetime | None = Field(
         None,
@@ -36,8 +34,6 @@ class MissionLogParams(ParamsModel):
 
 class MissionConfig(ParamsModel):
     """Everything a mission can be configured with (YAML sections of `--config`)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     selection: SelectionParams = Field(default_factory=SelectionParams)
     runtime: RuntimeParams = Field(default_factory=RuntimeParams)

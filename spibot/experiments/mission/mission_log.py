@@ -139,10 +139,12 @@ class MissionLog:
         for event in drone_events:
             kind = "drone_link_lost" if event.t_restored is None else "drone_link_restored"
             log.mark_event(t, kind, **event.to_dict())
-        robot_losses = rig.robot.link_losses
-        for event in robot_losses[self._robot_losses_logged :]:
+        # By the watch's running count, not the list's length: the list keeps only the newest.
+        total = rig.robot.link_watch.losses
+        kept = rig.robot.link_losses
+        for event in kept[len(kept) - min(total - self._robot_losses_logged, len(kept)) :]:
             log.mark_event(t, "robot_link_lost", **event.to_dict())
-        self._robot_losses_logged = len(robot_losses)
+        self._robot_losses_logged = total
 
     def _sampled(self, log: McapLog, rig: MissionRig, tick: RigTick, truth: Truth) -> None:
         """The topics at the trajectory rate."""

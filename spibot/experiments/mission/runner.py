@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from spibot.experiments.mission.config import MissionConfig
@@ -29,7 +29,6 @@ class MissionResult:
 
     report: dict
     world: SimWorld | None = None
-    frames: list = field(default_factory=list)
     mission_report: MissionReport | None = None
 
 

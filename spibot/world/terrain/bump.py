@@ -12,7 +12,7 @@ from spibot.world.terrain.heightfield import Heightfield
 class BumpParams(ParamsModel):
     """A rock or mound placed under (near) a landing point."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     height_m: float = Field(
         0.25,

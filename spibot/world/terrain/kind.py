@@ -20,7 +20,7 @@ from spibot.world.deck_motion import SeaState
 class TerrainGrid(ParamsModel):
     """The fields every kind has; each kind's parameters subclass this and fix `kind`."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(frozen=True)
 
     kind: str = Field(description="Terrain kind (paper's test sites + ship).")
     size_m: tuple[float, float] = Field(
