@@ -26,6 +26,9 @@ def compile_world(world: WorldDescription, tether_length_m: float) -> SceneFiles
         drone_xy=(landing.x, landing.y),
         drone_altitude_m=world.drone_altitude_m,
         tether_length_m=tether_length_m,
+        # On a moving deck nothing may sleep: the deck is driven kinematically and a sleeping
+        # case would hang still in the air while its deck moves away under it.
+        resting_bodies_sleep=world.deck is None,
     )
     parts = _ground_parts(world)
     parts.ground_z = world.ground_z

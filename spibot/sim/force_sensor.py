@@ -6,12 +6,15 @@ compliance, ADC counts) is `spibot.core.fsr_model`.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
 from spibot.core import fsr_model
 from spibot.core.fsr_model import ForceSensorParams
 from spibot.devices import ForceReading
+from spibot.sim.block_filter import BlockFilter, two_cascaded_lags
 from spibot.sim.sensor_support import find_id, next_slot, pick_fault
 from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
@@ -53,6 +56,7 @@ class SimForceSensor:
         self._period = 1.0 / p.rate_hz
         self._next_sample = 0.0
         self._out: ForceReading | None = None
+        self._block: BlockFilter | None = None
 
     @property
     def tether_force_n(self) -> float:
@@ -65,6 +69,7 @@ class SimForceSensor:
         return self._filter.value if self._filter is not None else 0.0
 
     def update(self, t: float) -> None:
+        """One physics step at sim time t (tests and tools; the world uses `advance`)."""
         raw = self.tether_force_n
         if self._filter is None:
             # Start in steady state: the world starts at rest, not mid-payout.
@@ -73,18 +78,41 @@ class SimForceSensor:
         self._last_t = t
         self._filter.step(raw, dt)
         if t + 1e-9 >= self._next_sample:
-            # The slow error's exact step spans the whole time since the previous sample.
-            self._slow_error = fsr_model.repeatability_step(
-                self._slow_error, t - self._last_sample_t, self.params, self._rng
+            self._sample(t, self._filter.value)
+
+    def advance(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """The physics steps of one tick at once: `times[k]` and `rows[k]` (data.sensordata
+        after step k). Same mount filter and samples as `update` at every step."""
+        raw = np.maximum(rows[:, self._adr : self._adr + 1], 0.0)
+        if self._filter is None:
+            self._filter = fsr_model.MountFilter(self.params.mount_tau_s, float(raw[0, 0]))
+        if self._block is None or self._block.n != len(times):
+            dt = self.model.opt.timestep
+            self._block = two_cascaded_lags(
+                1.0 - math.exp(-dt / self.params.mount_tau_s), len(times)
             )
-            self._last_sample_t = t
-            counts = fsr_model.sample_counts(
-                self._filter.value, self.params, self.part, self._rng, self._slow_error
-            )
-            faulted = self._fault.apply(t, counts)
-            if faulted is not DROPPED:
-                self._out = ForceReading(t=t, adc_counts=int(faulted))  # type: ignore[arg-type]
-            self._next_sample = next_slot(t, 0.0, self._period)
+        start = np.array([[self._filter.stage1], [self._filter.stage2]])
+        states = self._block.run(start, raw)[:, :, 0]  # (n, 2): stage1, stage2
+        self._filter.stage1, self._filter.stage2 = float(states[-1, 0]), float(states[-1, 1])
+        self._last_t = float(times[-1])
+        for k in np.flatnonzero(times + 1e-9 >= self._next_sample):
+            t = float(times[k])
+            if t + 1e-9 >= self._next_sample:
+                self._sample(t, float(states[k, 1]))
+
+    def _sample(self, t: float, mount_force_n: float) -> None:
+        # The slow error's exact step spans the whole time since the previous sample.
+        self._slow_error = fsr_model.repeatability_step(
+            self._slow_error, t - self._last_sample_t, self.params, self._rng
+        )
+        self._last_sample_t = t
+        counts = fsr_model.sample_counts(
+            mount_force_n, self.params, self.part, self._rng, self._slow_error
+        )
+        faulted = self._fault.apply(t, counts)
+        if faulted is not DROPPED:
+            self._out = ForceReading(t=t, adc_counts=int(faulted))  # type: ignore[arg-type]
+        self._next_sample = next_slot(t, 0.0, self._period)
 
     def read(self) -> ForceReading | None:
         out, self._out = self._out, None

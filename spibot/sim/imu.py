@@ -17,6 +17,7 @@ from pydantic import Field
 from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
 from spibot.devices import ImuReading
+from spibot.sim.block_filter import BlockFilter, first_order
 from spibot.sim.sensor_support import find_id, next_slot, pick_fault
 from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
@@ -121,12 +122,14 @@ class SimImu:
         self._period = 1.0 / p.rate_hz
         self._next_sample = 0.0
         self._out: ImuReading | None = None
+        self._block: BlockFilter | None = None
 
     def _garbage(self, rng: np.random.Generator) -> tuple[tuple[float, ...], tuple[float, ...]]:
         values = (rng.integers(-32768, 32768, 6) * self._lsb).tolist()
         return tuple(values[:3]), tuple(values[3:])
 
     def update(self, t: float) -> None:
+        """One physics step at sim time t (tests and tools; the world uses `advance`)."""
         raw = self._sensordata[self._idx]
         if self._state is None:
             self._state = raw.copy()  # raw may be a view of the live sensor buffer
@@ -137,10 +140,30 @@ class SimImu:
                 self._alpha = 1.0 - math.exp(-2.0 * math.pi * self.params.dlpf_hz * dt)
             self._state += self._alpha * (raw - self._state)
         self._last_t = t
-        if t + 1e-9 < self._next_sample:
-            return
+        if t + 1e-9 >= self._next_sample:
+            self._sample(t, self._state)
+
+    def advance(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """The physics steps of one tick at once: `times[k]` and `rows[k]` (data.sensordata
+        after step k). Same DLPF and samples as `update` at every step (block_filter)."""
+        raw = rows[:, self._idx]
+        if self._state is None:
+            self._state = raw[0].copy()  # as update's first call: start settled
+        if self._block is None or self._block.n != len(times):
+            dt = self.model.opt.timestep
+            alpha = 1.0 - math.exp(-2.0 * math.pi * self.params.dlpf_hz * dt)
+            self._block = first_order(alpha, len(times))
+        states = self._block.run(self._state[None, :], raw)[:, 0, :]
+        self._state = states[-1].copy()
+        self._last_t = float(times[-1])
+        for k in np.flatnonzero(times + 1e-9 >= self._next_sample):
+            t = float(times[k])
+            if t + 1e-9 >= self._next_sample:  # samples come at 100 Hz: one or two per tick
+                self._sample(t, states[k])
+
+    def _sample(self, t: float, state: np.ndarray) -> None:
         self._next_sample = next_slot(t, 0.0, self._period)
-        x = self._map @ self._state + self._bias + self._sigma * self._rng.standard_normal(6)
+        x = self._map @ state + self._bias + self._sigma * self._rng.standard_normal(6)
         # The int16 register's range (np.minimum/maximum: np.clip's wrapper costs more here).
         codes = np.minimum(np.maximum(np.round(x / self._lsb), -32768.0), 32767.0)
         values = (codes * self._lsb).tolist()

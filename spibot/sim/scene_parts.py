@@ -49,6 +49,11 @@ class SceneOptions(ParamsModel):
     tether_length_m: float = Field(
         3.0, gt=0, description="Initial tendon upper limit L (line paid out); 3 m = slack."
     )
+    resting_bodies_sleep: bool = Field(
+        False,
+        description="MuJoCo sleeping: a case at rest (below opt.sleep_tolerance, 1 mm/s) stops "
+        "being simulated until something touches it. Only for still surfaces (see compile).",
+    )
 
 
 @dataclass
@@ -149,6 +154,14 @@ def _common_parts(
     return assets, worldbody, top_level
 
 
+# A case resting on a heightfield cost ~2/3 of mj_step on grass (its four 15 mm feet against the
+# 1 cm cells: 65 -> 24 us per step without them, benchmarks/bench_world.py). Asleep, it is
+# neither integrated nor collided with the (static) terrain; any contact with an awake body (a
+# foot, a leg closing on it) wakes it in the same step. The robot's tree is actuated, so
+# MuJoCo never puts it to sleep (policy AUTO_NEVER).
+_SLEEP_FLAG = '<flag sleep="enable"/>'
+
+
 def compose_scene_xml(name: str, parts: SceneParts, options: SceneOptions) -> str:
     """A scenario's ground and extras + the parts every mission needs, as MJCF text."""
     assets, worldbody, top_level = _common_parts(options, parts.ground_z, parts.target_rest_z)
@@ -160,7 +173,8 @@ def compose_scene_xml(name: str, parts: SceneParts, options: SceneOptions) -> st
         # impratio 30: a held case does not creep (< 1 mm in 3 s; impratio 1-10 let it slide
         # ~1 mm/s), at 2/3 of the elliptic cones' cost. Keep the default solver tolerance
         # (1e-8): 1e-6 saves ~5 % but lets a held case creep ~0.4 mm/s.
-        f'  <option timestep="{PHYSICS_TIMESTEP_S}" integrator="Euler" cone="pyramidal" impratio="30"/>',
+        f'  <option timestep="{PHYSICS_TIMESTEP_S}" integrator="Euler" cone="pyramidal" impratio="30">'
+        f"{_SLEEP_FLAG if options.resting_bodies_sleep else ''}</option>",
         '  <visual><global offwidth="1280" offheight="960"/>'
         '<headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/></visual>',
         "  <asset>",

@@ -1,9 +1,12 @@
 """The robot's simulated sensor set: HC-SR04 x 2, FSR402 tether load, MPU6050, from MuJoCo state.
 
 Each adapter implements its protocol from `spibot/devices.py` (`read()` -> newest reading or
-None) and has `update(t)`, which the world calls after EVERY physics step with the sim time:
-the IMU's DLPF and the FSR mount filter integrate there, and a measurement is taken only when
-one is due (ray casts only at ping times). Everything is found by name (sites `us_front`,
+None) and has `update(t)`, the effect of one physics step at sim time t. The world does not
+call it after every step (that was ~1/4 of the simulation's cost): it records `data.sensordata`
+after each physics step of a tick and hands the block to `advance` at the tick's end (the IMU's
+DLPF and the FSR mount filter run over it, samples at their own rates: `sim.block_filter`),
+and calls the ultrasonics only at the steps where one has something to do
+(`next_event_s`: a ping, whose ray casts need that step's state, or an echo completing). Everything is found by name (sites `us_front`,
 `us_rear`, `imu`; sensors `imu_acc`, `imu_gyro`, `tether_force`), so the adapters work on any
 model that follows docs/architecture.md.
 """
@@ -32,11 +35,25 @@ class SimRobotSensors:
     imu: SimImu
 
     def update(self, t: float) -> None:
-        """Call after every physics step."""
+        """One physics step (tests and tools; the world uses the two below)."""
         self.us_front.update(t)
         self.us_rear.update(t)
         self.force.update(t)
         self.imu.update(t)
+
+    def next_ultrasonic_event_s(self) -> float:
+        """Sim time before which `update_ultrasonics` would do nothing."""
+        return min(self.us_front.next_event_s, self.us_rear.next_event_s)
+
+    def update_ultrasonics(self, t: float) -> None:
+        """After the physics step at t, if t >= next_ultrasonic_event_s()."""
+        self.us_front.update(t)
+        self.us_rear.update(t)
+
+    def advance(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """The FSR and IMU over one tick's physics steps (rows: data.sensordata after each)."""
+        self.force.advance(times, rows)
+        self.imu.advance(times, rows)
 
 
 def make_robot_sensors(

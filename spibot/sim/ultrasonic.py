@@ -193,6 +193,12 @@ class SimUltrasonic:
             self._ping(t)
             self._next_ping = next_slot(t, self._first_ping, self._period)
 
+    @property
+    def next_event_s(self) -> float:
+        """Before this sim time `update` does nothing (an echo completing, or the next ping)."""
+        pending = self._pending[0] if self._pending is not None else math.inf
+        return min(pending, self._next_ping) - 1e-6
+
     def read(self) -> RangeReading | None:
         out, self._out = self._out, None
         return out

@@ -3,9 +3,9 @@
 One `SimWorld` per mission. It owns the model and data and implements, from simulation state,
 every device of `spibot.devices`: the robot's servo bus, ultrasonic pair, FSR and IMU, and the
 drone's winch, flight controller and target detector. `step()` advances one 20 ms control
-period (10 physics steps of 2 ms), driving the deck, the drone, the servos' trajectories, the
-sensors and the winch at physics rate. Ground truth (for reports and success, never for the
-controllers) comes from `truth()`.
+period (10 physics steps of 2 ms), driving the deck, the drone, the servos' trajectories and the
+winch at physics rate; the sensors' filters run over the tick's recorded steps at its end.
+Ground truth (for reports and success, never for the controllers) comes from `truth()`.
 
 The parts, one module each: `sim.drone` (flight set-point, sag, mocap pose), `sim.deck` (the
 moving deck's drive), `sim.wind_drag`, `sim.contacts` (who touches what), `sim.solver`
@@ -53,6 +53,9 @@ class SimWorld:
         # Altitudes are measured from the surface under the target.
         self.ground_z = float(self.terrain.height_at(spec.target.x, spec.target.y))
         self.n_substeps = round(CONTROL_PERIOD_S / m.opt.timestep)
+        # Each physics step's time and sensor outputs, for the sensors' filters (sim.sensors).
+        self._step_times = np.zeros(self.n_substeps)
+        self._step_sensordata = np.zeros((self.n_substeps, m.nsensordata))
         # The servo ramp is written twice per tick (B's measurement: every step costs ~15 %
         # speed for no visible difference at 5.8 rad/s over 10 ms).
         self.servo_write_every = max(1, self.n_substeps // 2)
@@ -164,6 +167,8 @@ class SimWorld:
         )
         sag_on = self.p.drone_sag
         cradle_push_n = self.contacts.cradle_push_n
+        times, rows, sensordata = self._step_times, self._step_sensordata, d.sensordata
+        us_due = sensors.next_ultrasonic_event_s()
         for k in range(self.n_substeps):
             if deck is not None:
                 deck.write(d.time)
@@ -171,10 +176,16 @@ class SimWorld:
             if k % self.servo_write_every == 0:
                 servos.apply()
             mujoco.mj_step(m, d)
-            sensors.update(d.time)
+            t = d.time
+            times[k] = t
+            rows[k] = sensordata
+            if t >= us_due:
+                sensors.update_ultrasonics(t)
+                us_due = sensors.next_ultrasonic_event_s()
             winch.update(dt)
             if sag_on:
                 drone.take_wire_load(winch, cradle_push_n, dt)
+        sensors.advance(times, rows)
 
     # -- truth -----------------------------------------------------------------------------
     def truth(self) -> Truth:

@@ -1,0 +1,58 @@
+"""A linear filter stepped once per physics step, evaluated for a whole control tick at once.
+
+The sensors' analog/digital filters (the MPU6050's DLPF, the FSR mount's two lags) must see
+the signal at every 2 ms physics step: sampled at the sensor's own rate instead, the
+tendon-limit chatter and the foot impacts would alias into the readings. Stepping them from
+Python after each `mj_step` cost ~25 us per step (about a quarter of the whole simulation on
+grass). `BlockFilter` gives the same states from the tick's recorded inputs with two small
+matrix products: for s_k = A s_{k-1} + b x_k (k = 0..n-1, one row of x per physics step),
+
+    s_k = A^(k+1) s_{-1} + sum_{j <= k} A^(k-j) b x_j,
+
+with the powers precomputed for the tick's n steps. Same recurrence, other rounding (~1e-16
+relative), so quantised readings are the same in practice (tests/sim/test_block_filter.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class BlockFilter:
+    """s_k = A s_{k-1} + b x_k over blocks of `n` steps; m states, any number of channels."""
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, n: int) -> None:
+        a = np.atleast_2d(np.asarray(a, dtype=float))
+        b = np.asarray(b, dtype=float).reshape(-1)
+        m = a.shape[0]
+        if a.shape != (m, m) or b.shape != (m,) or n < 1:
+            raise ValueError(f"need A m x m, b of m, n >= 1; got {a.shape}, {b.shape}, {n}")
+        powers = [np.eye(m)]
+        for _ in range(n):
+            powers.append(a @ powers[-1])
+        # gain[k, j] = A^(k-j) b for j <= k (state k from input j), else 0: (n, n, m)
+        self._gain = np.zeros((n, n, m))
+        for k in range(n):
+            for j in range(k + 1):
+                self._gain[k, j] = powers[k - j] @ b
+        self._carry = np.stack([powers[k + 1] for k in range(n)])  # (n, m, m)
+        self.n = n
+
+    def run(self, state: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """States after each of the n steps: (n, m, C) from state (m, C) and inputs (n, C)."""
+        return np.einsum("kjm,jc->kmc", self._gain, inputs) + np.einsum(
+            "kml,lc->kmc", self._carry, state
+        )
+
+
+def first_order(alpha: float, n: int) -> BlockFilter:
+    """s_k = s_{k-1} + alpha (x_k - s_{k-1}): one exponential lag."""
+    return BlockFilter(np.array([[1.0 - alpha]]), np.array([alpha]), n)
+
+
+def two_cascaded_lags(alpha: float, n: int) -> BlockFilter:
+    """Two equal lags in series (fsr_model.MountFilter): states (stage1, stage2)."""
+    keep = 1.0 - alpha
+    return BlockFilter(
+        np.array([[keep, 0.0], [alpha * keep, keep]]), np.array([alpha, alpha * alpha]), n
+    )
