@@ -1,6 +1,6 @@
 """The mission state S_t that every planner reads (the estimator's output)."""
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -19,7 +19,15 @@ class MissionState:
     unstable: bool
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        # By hand: dataclasses.asdict deep-copies field by field (~1/10 of a tick's cost).
+        return {
+            "mission_started": self.mission_started,
+            "landed": self.landed,
+            "heading_error_rad": self.heading_error_rad,
+            "distance_m": self.distance_m,
+            "over_target": self.over_target,
+            "unstable": self.unstable,
+        }
 
     @classmethod
     def from_dict(cls, data: dict) -> "MissionState":
