@@ -35,14 +35,16 @@ class BlockFilter:
         for k in range(n):
             for j in range(k + 1):
                 self._gain[k, j] = powers[k - j] @ b
-        self._carry = np.stack([powers[k + 1] for k in range(n)])  # (n, m, m)
-        self.n = n
+        carry = np.stack([powers[k + 1] for k in range(n)])  # (n, m, m)
+        # As two plain matrix products (einsum's dispatch cost more than the arithmetic).
+        self._gain_2d = self._gain.transpose(0, 2, 1).reshape(n * m, n)
+        self._carry_2d = carry.reshape(n * m, m)
+        self.n, self.m = n, m
 
     def run(self, state: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """States after each of the n steps: (n, m, C) from state (m, C) and inputs (n, C)."""
-        return np.einsum("kjm,jc->kmc", self._gain, inputs) + np.einsum(
-            "kml,lc->kmc", self._carry, state
-        )
+        flat = self._gain_2d @ inputs + self._carry_2d @ state
+        return flat.reshape(self.n, self.m, -1)
 
 
 def first_order(alpha: float, n: int) -> BlockFilter:
