@@ -171,3 +171,6 @@ mission:
   link_recover_timeout_s: 20.0
   message_repeats: 3
   repeat_interval_s: 0.5
+# Leave null on the drone: every run draws a random mission id. spibot sitl sets the id
+# spibot mission draws from the run's seed (the same seed, the same mission id).
+mission_id: null

@@ -581,6 +581,15 @@ def robot(
             "Default: the hardware config's `clock`, else monotonic.",
         ),
     ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="YAML with the robot's behaviour sections of spibot mission --config: runtime "
+            "(tick, link failsafe, behaviours, gait, estimator) and selection. Default: the "
+            "defaults.",
+        ),
+    ] = None,
 ) -> None:
     """Run the onboard robot loop on the real SPIBOT (Jetson): hardware devices, SiK radio."""
     from spibot.link.keys import KeyFileError
@@ -594,7 +603,14 @@ def robot(
     try:
         check_output_dir(log_dir, "--log-dir")
         stats = run_onboard_hardware(
-            hardware_config, radio, planner, log_dir, seconds, key_path=link_key, clock_spec=clock
+            hardware_config,
+            radio,
+            planner,
+            log_dir,
+            seconds,
+            key_path=link_key,
+            clock_spec=clock,
+            params_path=config,
         )
     except (ConfigError, KeyFileError) as error:
         _fail(str(error))

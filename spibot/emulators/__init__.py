@@ -9,7 +9,9 @@ a test, by `spibot hw` against a bench state, or later by a SITL world process:
   path the real drivers open through pyserial / dynamixel-sdk) or in memory
   (`serial_link.InMemorySerial`, a pyserial-like object);
 - `i2c`: an smbus2.SMBus-like bus with the ADS1115 and MPU6050 register maps;
-- `gpio`: a `GpioBackend` whose HC-SR04 pins answer Trig with an Echo pulse of the right width;
+- `gpio`: a `GpioBackend` whose HC-SR04 pins answer Trig with an Echo pulse of the right width,
+  polled by the driver (the Jetson.GPIO case) or timed from stamped edges (`time_echo`, the
+  libgpiod case: exact under any CPU load);
 - `bench`: a static bench state and the factories `spibot.hardware.robot_devices` uses when
   the hardware config selects the `emulated` backends.
 """

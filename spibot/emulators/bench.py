@@ -4,8 +4,11 @@
 and gyro); it starts from `HardwareConfig.emulated` and anyone holding it may change it (a test
 steps "hanging -> landed -> loaded", a SITL world writes its simulated readings). From it:
 
-- `bench_gpio(config, state)`: an `EmulatedGpio` with one HC-SR04 per `config.ultrasonic`
-  sensor on its trigger/echo pins, distance from `state.distances_m[name]`;
+- `bench_gpio(config, state)`: an emulated GPIO with one HC-SR04 per `config.ultrasonic`
+  sensor on its trigger/echo pins, distance from `state.distances_m[name]`; the echo timed as
+  `config.emulated.echo_timing` says: `polled` (`EmulatedGpio`, the driver polls the pin, as
+  through Jetson.GPIO) or `edges` (`EdgeTimedEmulatedGpio`, stamped edges, as through libgpiod:
+  exact whatever the CPU load; what `spibot sitl` uses);
 - `bench_smbus_factory(config, state)`: bus number -> `EmulatedSMBus`, with an ADS1115 at
   `config.force.address` (input volts from `state.fsr_volts`) on `config.force.i2c_bus` and an
   MPU6050 at `config.imu.address` on `config.imu.i2c_bus` (accel/gyro from the state, given in
@@ -26,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from spibot.emulators.gpio import EchoSensor, EmulatedGpio
+from spibot.emulators.gpio import EchoSensor, EmulatedGpio, make_emulated_gpio
 from spibot.emulators.i2c import Ads1115Emulator, EmulatedSMBus, Mpu6050Emulator, Vector
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -77,14 +80,19 @@ def state_for(config: Any) -> Any:
     return BenchState.from_config(config)
 
 
-def device_stats(state: Any) -> dict[str, dict[str, int]]:
+def device_stats(state: Any) -> dict[str, dict[str, Any]]:
     """What the emulated I2C buses and HC-SR04s served so far (SITL's device counters)."""
-    stats: dict[str, dict[str, int]] = {}
+    stats: dict[str, dict[str, Any]] = {}
     for number, bus in sorted(state.buses.items()):
         stats[f"i2c_bus_{number}"] = dict(bus.stats.__dict__)
     if state.gpio is not None:
         for name, sensor in state.gpio.sensors.items():
-            stats[f"ultrasonic_{name}"] = {"triggers": sensor.fired, "echoes": sensor.echoes}
+            stats[f"ultrasonic_{name}"] = {
+                "triggers": sensor.fired,
+                "echoes": sensor.echoes,
+                "short_triggers": sensor.short_triggers,
+                "echo_timing": state.gpio.echo_timing,
+            }
     return stats
 
 
@@ -99,7 +107,7 @@ def bench_gpio(config: Any, state: Any | None = None) -> EmulatedGpio:
             name: EchoSensor(pins.trigger_pin, pins.echo_pin, distance(name))
             for name, pins in config.ultrasonic.sensors.items()
         }
-        state.gpio = EmulatedGpio(sensors=sensors, clock=state.clock)
+        state.gpio = make_emulated_gpio(sensors, state.clock, config.emulated.echo_timing)
     return state.gpio
 
 

@@ -7,7 +7,9 @@ kernel-timestamped echo edges: `gpiod_gpio`) or `emulated`; `i2c_backend` picks 
 returned state object. That is how `spibot hw selftest` and `spibot robot` run without a
 Jetson (serial ports take a pty path: `spibot hw emulate` serves the servo bus on one), and
 how `spibot sitl` feeds the robot program its simulated sensors (`emulated.source: sitl:PATH`,
-docs/sitl.md).
+docs/sitl.md). The emulated HC-SR04s time their echo as `emulated.echo_timing` says: `polled`
+(the driver polls the pin, the Jetson.GPIO case) or `edges` (stamped edges, the gpiod case:
+exact under any CPU load; `spibot sitl` writes it), `spibot.emulators.gpio`.
 """
 
 from __future__ import annotations
@@ -56,6 +58,13 @@ class EmulatedDevicesConfig(ParamsModel):
         (0.0, 0.0, 0.0), description="Chip-frame angular rate at rest."
     )
     imu_temperature_c: float = Field(30.0, description="Die temperature (est.).")
+    echo_timing: Literal["edges", "polled"] = Field(
+        "polled",
+        description="How the emulated HC-SR04 echo is timed: polled (the driver busy-polls the "
+        "echo pin on the wall clock, as through Jetson.GPIO: a loaded CPU becomes range error) "
+        "or edges (the emulated GPIO stamps the echo's edges as libgpiod's kernel does, so the "
+        "width is exact whatever the load; spibot sitl's configs use it).",
+    )
     source: str | None = Field(
         None,
         pattern=r"^sitl:.+",

@@ -16,7 +16,11 @@ the 50 Hz control loop, and CPython switches the GIL between threads every 5 ms
 one reading can come out up to 5 ms x (1 cm / 58 us) = ~86 cm long (or the echo start be
 missed); typical ticks hold the GIL for a few ms, so errors of tens of cm happen. A backend
 that also has `time_echo` (`EdgeTimedGpio`: `spibot.hardware.gpiod_gpio.GpiodGpio`, libgpiod
-v2 edge events stamped by the kernel) is used instead of polling and removes that error.
+v2 edge events stamped by the kernel) is used instead of polling and removes that error. The
+emulated GPIO has both: `emulated.echo_timing: polled` (`spibot.emulators.gpio.EmulatedGpio`,
+polled by `measure_echo_s` as Jetson.GPIO is) and `edges` (`EdgeTimedEmulatedGpio.time_echo`,
+the exact width as libgpiod's stamps give it; what `spibot sitl` runs, so CPU load on the SITL
+machine does not become range error).
 """
 
 from __future__ import annotations

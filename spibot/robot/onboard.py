@@ -11,8 +11,9 @@ The clock is the config's `clock` (or `spibot robot --clock`): `monotonic` on th
 paced; docs/sitl.md). One time base serves the loop, the drivers' reading stamps and the
 link's signing clock. Ctrl-C / SIGTERM stop the loop cleanly (the log and the signing state
 are closed), and at the end `LOG_DIR/robot-<stamp>.summary.json` records the loop's timing,
-the link's counters and failsafe events, the devices' health and, with emulated backends, what
-the emulated devices served.
+the link's counters and failsafe events, the devices' health, the behaviour parameters the
+loop ran with (`params`: `spibot robot --config`, `spibot.robot.program_config`, else the
+defaults) and, with emulated backends, what the emulated devices served.
 
 Whatever a device does, the loop keeps its rate: every device call is bounded per tick (the
 servo bus reads at most one position per tick, `spibot.hardware.servo_polling`), and a device
@@ -42,6 +43,7 @@ from spibot.logs.log_clock import LogClock
 from spibot.logs.mcap_log import McapLog
 from spibot.robot.device_watch import DeviceWatch
 from spibot.robot.devices import RobotDevices
+from spibot.robot.program_config import RobotProgramParams, load_robot_params
 from spibot.robot.runtime import RobotRuntime, RuntimeParams, TickRecord
 from spibot.robot.tick_log import log_robot_sent, log_tick
 
@@ -232,10 +234,12 @@ def run_onboard_hardware(
     duration_s: float | None = None,
     key_path: Path | None = None,
     clock_spec: str | None = None,
+    params_path: Path | None = None,
 ) -> LoopStats:
     """Build the real devices and the serial radio, then run the loop (on the Jetson).
 
-    `clock_spec` overrides the config's `clock` (monotonic | sitl:PATH).
+    `clock_spec` overrides the config's `clock` (monotonic | sitl:PATH); `params_path` is
+    `spibot robot --config`: the runtime and selection parameters (None: the defaults).
     """
     from spibot.hardware.robot_devices import load_hardware_config
     from spibot.link.keys import load_key
@@ -244,12 +248,13 @@ def run_onboard_hardware(
         raise ValueError("the robot's link needs its signing key: --link-key FILE (spibot keygen)")
     key = load_key(key_path)
     config = load_hardware_config(hardware_config)
+    robot_params = load_robot_params(params_path)
     calibrated_params(config)  # a bad calibration record fails before anything opens
     stop = threading.Event()
     previous = install_stop_signals(stop)
     try:
         return _run_hardware_loop(config, radio_url, planner, log_dir, duration_s, key, stop,
-                                  clock_spec)  # fmt: skip
+                                  clock_spec, (robot_params, params_path))  # fmt: skip
     finally:
         restore_signals(previous)
 
@@ -263,14 +268,22 @@ def _run_hardware_loop(
     key: LinkKey,
     stop: threading.Event,
     clock_spec: str | None,
+    robot_params: tuple[RobotProgramParams, Path | None] | None = None,
 ) -> LoopStats:
+    from spibot.core.planners import make_planner
     from spibot.hardware.robot_devices import build_hardware_robot
     from spibot.link.serial_port import SerialRadioPort
     from spibot.sitl.clock import program_clock
 
-    params = calibrated_params(config)
+    given, source = robot_params or (RobotProgramParams(), None)  # (--config's, its path)
+    params = calibrated_params(config, given.runtime)
+    the_planner = make_planner(planner, given.selection)
     clock, sleep, sitl = program_clock(clock_spec or config.clock, "robot", stop.is_set, stop.set)
-    state, extra = _emulated_state(config)
+    state, emulated = _emulated_state(config)
+
+    def extra() -> dict:
+        return {"params": given.summary(source), **(emulated() if emulated else {})}
+
     stamp = time.strftime("%Y%m%d-%H%M%S")
     options = LoopOptions(
         log_path=log_dir / f"robot-{stamp}.mcap",
@@ -290,7 +303,7 @@ def _run_hardware_loop(
             return run_onboard(
                 hardware.devices,
                 radio,
-                planner,
+                the_planner,
                 params=params,
                 key=key,
                 health=hardware.health,

@@ -12,6 +12,11 @@ waits for the previous frame before handing over the next (every due frame is dr
 same ones in every run); paced drops the older of two waiting frames (`skipped`). Rendering
 uses the same coarse-terrain render copy as `spibot mission --perception camera`
 (`spibot.sim.drone_camera.render_model`), compiled at start-up.
+
+For each frame handed to the renderer the world keeps the ground truth at its capture time
+(`truth`: [t, x, y, yaw], the target in the robot frame, as `spibot mission` compares its
+detections with, `spibot.experiments.mission.perception.truth_relative`); world.json carries
+it, and the SITL report scores the poses the drone program sent against it.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import time
 import mujoco
 import numpy as np
 
-from spibot.experiments.mission.perception import CameraPerceptionConfig
+from spibot.experiments.mission.perception import CameraPerceptionConfig, truth_relative
 from spibot.hardware.sitl_camera import FRAME_HEADER, FRAME_MAGIC
 from spibot.sim.drone_camera import SimDroneCamera, render_model
 from spibot.sim.world import SimWorld
@@ -58,6 +63,7 @@ class CameraServer:
         self.bytes_received = 0  # the camera's hello and on/off lines
         self.render_s = 0.0
         self.toggles = 0
+        self.truth: list[list[float]] = []  # [t, x, y, yaw] of each frame handed over
         self._jobs = threading.Condition()
         self._job: tuple | None = None
         self._closing = False
@@ -118,6 +124,9 @@ class CameraServer:
             self._next_due += period
         d = self.world.data
         job = (t, d.qpos.copy(), d.mocap_pos.copy(), d.mocap_quat.copy())
+        symmetric = self.config.detector.target_yaw_symmetric
+        relative = truth_relative(self.world.perception_truth(), symmetric)
+        self.truth.append([t, *(round(v, 6) for v in relative)])
         with self._jobs:
             if self.wait_for_renderer:
                 while self._job is not None and self._thread.is_alive():

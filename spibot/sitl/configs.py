@@ -6,17 +6,27 @@ is up (its manifest names the ptys, the autopilot port and the sockets), `write_
 writes into the run folder:
 
 - `robot/robot.yaml`: a `HardwareConfig` with `servo_bus.port` the servo pty, the `emulated`
-  GPIO and I2C backends reading the world's sensor block (`emulated.source: sitl:MANIFEST`) and
-  `clock: sitl:MANIFEST`; `robot/link.key` (and its copy `drone/link.key`: the same 32 bytes,
-  drawn from the seed as `spibot mission` draws its run key, each program keeping its own
-  `.state` beside it);
+  GPIO and I2C backends reading the world's sensor block (`emulated.source: sitl:MANIFEST`),
+  the HC-SR04 echoes timed from stamped edges (`emulated.echo_timing: edges`, as libgpiod
+  would: CPU load on the SITL machine is no range error) and `clock: sitl:MANIFEST`; in
+  lock-step, the servo bus's reply timeouts (`reply_timeout_s`, `tick_reply_timeout_s`: 20 and
+  8 ms on hardware) raised to 250 ms of wall time: the world answers each request within the
+  tick it arrived in and the simulated clock stands still while the robot waits, so a
+  hardware-sized timeout would only measure how soon a loaded machine schedules the world
+  (a grasp judged from a sweep with timed-out joints fails); paced runs keep the hardware's;
+- `robot/params.yaml`: the robot's behaviour sections of the run's `MissionConfig` (`runtime`,
+  `selection`: what the in-process mission gives its robot), for `spibot robot --config`;
+- `robot/link.key` (and its copy `drone/link.key`: the same 32 bytes, drawn from the seed as
+  `spibot mission` draws its run key, each program keeping its own `.state` beside it);
 - `drone/drone.yaml`: a `DroneProgramConfig`: the radio pty, the winch pty, the autopilot as
   `udpout:127.0.0.1:PORT` to the world's vehicle emulator, `camera.source: sitl:MANIFEST` with
   `drone/camera.yaml` (the intrinsics of the simulated `drone_cam` at the rendered size), the
   mission's drone parameters and detector settings (`MissionConfig.drone`, `.camera.detector`),
-  `clock: sitl:MANIFEST`, and the target: `fixed` at the position `spibot mission` gives its
-  drone (the truth plus the same seeded 3 cm error), with the drop distance that puts the drop
-  point where the mission's first landing is; or `camera`: the program finds the case itself.
+  `clock: sitl:MANIFEST`, `mission_id` (the one `spibot mission` draws from the seed: the same
+  seed, the same id, where a real drone draws a random one each run), and the target:
+  `fixed` at the position `spibot mission` gives its drone (the truth plus the same seeded 3 cm
+  error), with the drop distance that puts the drop point where the mission's first landing
+  is; or `camera`: the program finds the case itself.
 
 Every file is validated by loading it with the programs' own loaders before a program starts.
 """
@@ -36,10 +46,12 @@ from spibot.experiments.mission.rig import TARGET_GUESS_SIGMA_M
 from spibot.hardware.ads1115_fsr import Ads1115Config
 from spibot.hardware.hiwonder_bus import HiwonderBusConfig
 from spibot.hardware.mx64_winch import Mx64WinchConfig
+from spibot.link.commands import new_mission_id
 from spibot.link.keys import KEY_BYTES, KEY_FILE_MODE, ephemeral_key
 from spibot.world.scenarios import EpisodeSpec
 
 TargetSource = Literal["fixed", "camera"]
+LOCKSTEP_SERVO_REPLY_TIMEOUT_S = 0.25  # wall time: see robot_config
 
 
 def robot_bus_config() -> HiwonderBusConfig:
@@ -83,18 +95,38 @@ def _dump(path: Path, data: dict[str, Any], header: str) -> Path:
     return path
 
 
-def robot_config(manifest: dict[str, Any], spec: str) -> dict[str, Any]:
+def robot_config(manifest: dict[str, Any], spec: str, lockstep: bool = True) -> dict[str, Any]:
     """robot.yaml's content (see the module docstring)."""
     bus = robot_bus_config().model_dump(mode="json")
     bus["port"] = manifest["ptys"]["servo_bus"]
+    if lockstep:
+        # The world answers every request within the tick it came in; a hardware-sized wait
+        # (8 ms per tick) would only measure how soon this machine schedules the world.
+        bus["reply_timeout_s"] = bus["tick_reply_timeout_s"] = LOCKSTEP_SERVO_REPLY_TIMEOUT_S
     return {
         "clock": spec,
         "gpio_backend": "emulated",
         "i2c_backend": "emulated",
-        "emulated": {"source": spec},
+        # The echo timed from stamped edges (as libgpiod on the robot): exact whatever the
+        # machine's load, where polling would turn CPU contention into range error.
+        "emulated": {"source": spec, "echo_timing": "edges"},
         "servo_bus": bus,
         "force": adc_config().model_dump(mode="json"),
     }
+
+
+def robot_params(cfg: MissionConfig) -> dict[str, Any]:
+    """params.yaml's content: the MissionConfig sections the robot program uses."""
+    return {
+        "runtime": cfg.runtime.model_dump(mode="json"),
+        "selection": cfg.selection.model_dump(mode="json"),
+    }
+
+
+def drone_mission_id(episode: EpisodeSpec) -> int:
+    """The drone program's mission id in SITL: the one `spibot mission` draws for the seed
+    (rig.py), so a seed gives the same id in both (a real drone draws a random one)."""
+    return new_mission_id(np.random.default_rng([episode.seeds.link, 0x1D]))
 
 
 def camera_calibration(manifest: dict[str, Any]) -> dict[str, Any]:
@@ -150,6 +182,7 @@ def drone_config(
         "autopilot": autopilot,
         "winch": winch,
         "mission": cfg.drone.model_dump(mode="json"),
+        "mission_id": drone_mission_id(episode),
         "target": target_block,
     }
 
@@ -161,10 +194,12 @@ def write_program_files(
     episode: EpisodeSpec,
     cfg: MissionConfig,
     target: TargetSource = "fixed",
+    lockstep: bool = True,
 ) -> dict[str, Path]:
     """Write both programs' configs, keys and the camera calibration; returns their paths."""
     from spibot.drone.onboard.config import load_drone_config
     from spibot.hardware.robot_devices import load_hardware_config
+    from spibot.robot.program_config import load_robot_params
 
     spec_text = f"sitl:{manifest_path}"
     secret = ephemeral_key(np.random.default_rng([episode.seeds.link, 0x51C])).secret
@@ -174,8 +209,14 @@ def write_program_files(
         "drone_key": write_key(run_dir / "drone" / "link.key", secret),
         "robot_config": _dump(
             run_dir / "robot" / "robot.yaml",
-            robot_config(manifest, spec_text),
+            robot_config(manifest, spec_text, lockstep),
             "spibot robot --hardware-config robot.yaml: generated by spibot sitl",
+        ),
+        "robot_params": _dump(
+            run_dir / "robot" / "params.yaml",
+            robot_params(cfg),
+            "spibot robot --config params.yaml: the runtime and selection of the SITL run's "
+            "--config",
         ),
         "camera_calibration": _dump(
             run_dir / "drone" / "camera.yaml",
@@ -189,5 +230,6 @@ def write_program_files(
         ),
     }
     load_hardware_config(files["robot_config"])  # ConfigError now, not in a child process
+    load_robot_params(files["robot_params"])
     load_drone_config(files["drone_config"])
     return files

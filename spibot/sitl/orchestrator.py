@@ -4,7 +4,7 @@
 [--speed X] --out DIR`) lays out DIR as
 
     DIR/world/   sitl.json (the manifest), clock.bin, sensors.bin, world.json, stdout/stderr
-    DIR/robot/   robot.yaml, link.key, logs/robot-*.mcap + .summary.json, stdout/stderr
+    DIR/robot/   robot.yaml, params.yaml, link.key, logs/robot-*.mcap + .summary.json, stdout/stderr
     DIR/drone/   drone.yaml, camera.yaml, link.key, logs/drone-*.mcap + .summary.json, ...
     DIR/report.json
 
@@ -12,9 +12,9 @@ and runs:
 1. the world (`python -m spibot.sitl.world_server`, MUJOCO_GL=egl), waiting for its manifest;
 2. the program files from the manifest (`spibot.sitl.configs.write_program_files`), then the
    two programs with their ordinary command lines, each in its own folder:
-   `spibot robot --hardware-config robot.yaml --radio PTY --link-key link.key --planner P
-   --log-dir logs` and `spibot drone --config drone.yaml` (run as `python -m spibot.cli ...`,
-   the same entry point as the `spibot` script);
+   `spibot robot --hardware-config robot.yaml --config params.yaml --radio PTY --link-key
+   link.key --planner P --log-dir logs` and `spibot drone --config drone.yaml` (run as
+   `python -m spibot.cli ...`, the same entry point as the `spibot` script);
 3. a watch loop (every 50 ms of wall time): the run ends when the world ends it (the drone
    program left the clock: its mission is over or it died; the time limit; a stall), when
    the world itself exits, when a program exits while the world is still at tick 0, or at
@@ -161,12 +161,18 @@ class SitlRun:
         o = self.o
         spec = sample_episode(o.scenario, o.seed)
         files = write_program_files(
-            self.dir, self.dir / "world" / "sitl.json", manifest, spec, o.config, o.target
+            self.dir,
+            self.dir / "world" / "sitl.json",
+            manifest,
+            spec,
+            o.config,
+            o.target,
+            lockstep=o.speed is None,
         )
         cli = [sys.executable, "-m", "spibot.cli"]
-        robot = [*cli, "robot", "--hardware-config", "robot.yaml", "--radio",
-                 manifest["ptys"]["robot_radio"], "--link-key", "link.key", "--planner",
-                 o.planner, "--log-dir", "logs"]  # fmt: skip
+        robot = [*cli, "robot", "--hardware-config", "robot.yaml", "--config", "params.yaml",
+                 "--radio", manifest["ptys"]["robot_radio"], "--link-key", "link.key",
+                 "--planner", o.planner, "--log-dir", "logs"]  # fmt: skip
         drone = [*cli, "drone", "--config", "drone.yaml"]
         for name, command in (("robot", robot), ("drone", drone)):
             self.children[name] = _spawn(name, command, self.dir / name, _env(), subprocess.DEVNULL)
@@ -299,6 +305,7 @@ class SitlRun:
             robot_summary=load_json(newest(robot_logs, "robot-*.summary.json")),
             drone_summary=load_json(newest(drone_logs, "drone-*.summary.json")),
             robot_log=newest(robot_logs, "robot-*.mcap"),
+            drone_log=newest(drone_logs, "drone-*.mcap"),
             processes=[c.to_dict() for c in self.children.values()],
             sitl=sitl,
             success_lift_m=o.config.success_lift_m,

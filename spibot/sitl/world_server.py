@@ -25,7 +25,8 @@ The run ends when the drone program leaves the clock (its mission is over, or it
 mission's time limit, when the simulation diverges, when a program stops acknowledging ticks
 (`ack_timeout_s`), or when the orchestrator says `stop` on stdin. Then the success judge
 watches the hold (`spibot.experiments.mission.judge`, ground truth) and `world.json` gets
-the verdict parts, the truth samples, the device counters and the timing. The world then keeps
+the verdict parts, the truth samples, the ground truth at each camera frame's capture
+(`perception_truth`), the device counters and the timing. The world then keeps
 serving the devices (so the programs' own stops can still talk to them) until stdin says
 `exit` or closes, or `linger_s` has passed.
 """
@@ -353,6 +354,10 @@ class SitlWorld:
                 "counts": dict(self.vehicle.counts),
             },
             "timing": {**self.timing.to_dict(self.tick), "render_s": self.camera.render_s},
+            "perception_truth": {
+                "symmetric": cfg.camera.detector.target_yaw_symmetric,
+                "frames": self.camera.truth,
+            },
         }
 
     def device_counters(self) -> dict[str, dict]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
@@ -202,3 +203,109 @@ def test_the_robot_program_refuses_a_clock_it_does_not_know(tmp_path):
         from spibot.hardware.robot_devices import load_hardware_config
 
         load_hardware_config(config)
+
+
+MANIFEST = {
+    "ptys": {"servo_bus": "/dev/pts/90", "robot_radio": "/dev/pts/91",
+             "drone_radio": "/dev/pts/92", "winch": "/dev/pts/93"},
+    "autopilot": "udpout:127.0.0.1:14999",
+    "camera": {"width": 640, "height": 480, "fx": 500.0, "fy": 500.0, "cx": 320.0, "cy": 240.0},
+}  # fmt: skip
+
+
+def test_the_program_files_carry_the_robot_sections_the_echo_timing_and_the_mission_seed(
+    tmp_path,
+):
+    import numpy as np
+    import yaml
+
+    from spibot.drone.onboard.config import load_drone_config
+    from spibot.experiments.mission.config import MissionConfig
+    from spibot.link import codec
+    from spibot.robot.program_config import load_robot_params
+    from spibot.sitl.configs import write_program_files
+    from spibot.world.scenarios import sample_episode
+
+    episode = sample_episode("pontoon", 3)
+    config = MissionConfig.model_validate(
+        {"runtime": {"link_failsafe_s": 2.5}, "selection": {"C_d": 4.0}}
+    )
+    files = write_program_files(tmp_path, tmp_path / "sitl.json", MANIFEST, episode, config)
+    robot = yaml.safe_load(files["robot_config"].read_text())
+    assert robot["emulated"]["echo_timing"] == "edges"
+    assert robot["servo_bus"]["tick_reply_timeout_s"] == 0.25  # lock-step: the world answers
+    paced = write_program_files(tmp_path / "p", tmp_path / "sitl.json", MANIFEST, episode, config,
+                                lockstep=False)  # fmt: skip
+    bus = yaml.safe_load(paced["robot_config"].read_text())["servo_bus"]
+    assert bus["tick_reply_timeout_s"] == 0.008 and bus["reply_timeout_s"] == 0.02  # hardware
+    params = load_robot_params(files["robot_params"])
+    assert params.runtime == config.runtime and params.selection == config.selection
+    assert params.runtime.link_failsafe_s == 2.5 and params.selection.C_d == 4.0
+    drone = load_drone_config(files["drone_config"])
+    # the id spibot mission's drone (rig.py) gets for the seed, every time
+    expected = codec.new_mission_id(np.random.default_rng([episode.seeds.link, 0x1D]))
+    assert drone.mission_id == expected
+    again = write_program_files(tmp_path / "b", tmp_path / "sitl.json", MANIFEST, episode, config)
+    assert load_drone_config(again["drone_config"]).mission_id == expected
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    assert load_drone_config(examples / "drone.yaml").mission_id is None  # hardware: random
+
+
+def _pose_frame(t_capture, x, y, yaw):
+    from spibot.core.messages import TargetPose
+    from spibot.link.addresses import ROBOT
+    from spibot.link.tunnel_pose import target_pose_tunnel
+
+    mav = mavlink2.MAVLink(None, 1, 1)
+    mav.signing.secret_key, mav.signing.sign_outgoing = bytes(32), True
+    mav.signing.link_id, mav.signing.timestamp = 0, 1
+    message = target_pose_tunnel(TargetPose(t_capture=t_capture, x_m=x, y_m=y, yaw_rad=yaw), ROBOT)
+    return {"direction": "tx", "msg_type": "TUNNEL", "sysid": 1, "compid": 1,
+            "hex": message.pack(mav).hex()}  # fmt: skip
+
+
+def test_the_report_scores_the_sent_poses_against_the_world_truth(tmp_path):
+    import math
+
+    from spibot.logs.link_topics import SIDE_FRAME_SCHEMA
+    from spibot.logs.mcap_log import McapLog
+    from spibot.sitl.report import perception_errors
+
+    path = tmp_path / "drone.mcap"
+    log = McapLog(path)
+    log.add_topic("/link/drone", SIDE_FRAME_SCHEMA, "spibot.LinkSideFrame")
+    log.write("/link/drone", 40.1, _pose_frame(40.02, 1.01, 0.0, 0.1))  # 1 cm, 0.1 rad
+    log.write("/link/drone", 40.2, _pose_frame(40.08, 0.5, 0.03, math.pi - 0.05))  # 3 cm, folded
+    log.write("/link/drone", 40.3, _pose_frame(41.0, 0.0, 0.0, 0.0))  # no frame at 41.0
+    log.write("/link/drone", 40.3, {**_pose_frame(40.02, 0, 0, 0), "direction": "rx"})
+    log.close()
+    truth = {"symmetric": True, "frames": [[40.02, 1.0, 0.0, 0.0], [40.08, 0.5, 0.0, 0.0]]}
+    block = perception_errors(truth, path)
+    assert block["evaluated"] == 2 and block["unmatched"] == 1
+    assert block["position_error_m"]["median"] == pytest.approx(0.02, abs=1e-4)
+    assert block["position_error_m"]["p90"] == pytest.approx(0.028, abs=1e-4)
+    assert block["yaw_error_rad"]["median"] == pytest.approx(0.075, abs=1e-4)
+    assert block["latency_s"]["median"] == pytest.approx(0.1, abs=1e-4)
+    assert "errors_absent" in perception_errors(None, path)
+    assert "errors_absent" in perception_errors(truth, None)
+
+
+def test_the_robot_failsafes_are_rebuilt_from_its_log():
+    from spibot.sitl.report import FailsafeTrack
+
+    track = FailsafeTrack()
+    heard = {"side": "robot", "dir": "rx", "accepted": True}
+    tick = {"mode": "ground", "action": "approach", "link_failsafe": False}
+    track.on_frame(10.0, heard)
+    track.on_frame(10.5, {**heard, "accepted": False})  # a rejected frame is not "heard"
+    track.on_tick(13.02, tick)
+    track.on_tick(13.04, {**tick, "link_failsafe": True})
+    track.on_tick(13.06, {**tick, "link_failsafe": True})
+    track.on_frame(15.0, heard)
+    track.on_tick(15.02, {**tick, "action": "grasping"})
+    track.on_tick(20.0, {**tick, "link_failsafe": True})  # lost again, never restored
+    first, second = track.events
+    assert first == {"t_last_heard": 10.0, "t_lost": 13.04, "t_restored": 15.0,
+                     "silence_s": 5.0, "state_lost": "ground/approach",
+                     "state_restored": "ground/grasping", "response": None}  # fmt: skip
+    assert second["t_lost"] == 20.0 and second["t_restored"] is None

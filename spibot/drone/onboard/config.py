@@ -22,6 +22,7 @@ from spibot.hardware.autopilot_config import AutopilotConfig
 from spibot.hardware.backends import clock_field
 from spibot.hardware.mx64_winch import Mx64WinchConfig
 from spibot.hardware.opencv_camera import OpenCvCameraConfig
+from spibot.link.commands import MAX_EXACT_FLOAT_INT
 from spibot.link.serial_port import SIK_DEFAULT_BAUD
 
 
@@ -75,6 +76,15 @@ class DroneProgramConfig(ParamsModel):
     autopilot: AutopilotConfig = Field(default_factory=AutopilotConfig)
     winch: Mx64WinchConfig = Field(default_factory=Mx64WinchConfig)
     mission: DroneMissionParams = Field(default_factory=DroneMissionParams)
+    mission_id: int | None = Field(
+        None,
+        ge=1,
+        lt=MAX_EXACT_FLOAT_INT,
+        description="Leave unset (null) on a real drone: each run then draws a random mission "
+        "id, so a command recorded in an earlier run is never taken for this one's. Simulation "
+        "only: spibot sitl sets the id spibot mission draws from the run's seed, so the same "
+        "seed gives the same id (and the same signed bytes).",
+    )
     target: TargetConfig = Field(default_factory=TargetConfig)
 
 

@@ -123,6 +123,7 @@ def run_drone_program(
         config.mission,
         target_world_xy=lambda t: fix.target_xy,
         target_xy_hint=fix.target_xy,
+        mission_id=config.mission_id,  # None: a random one (hardware)
     )
     state.manager = manager
     log_path = None
