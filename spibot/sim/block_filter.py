@@ -1,16 +1,16 @@
 """A linear filter stepped once per physics step, evaluated for a whole control tick at once.
 
-The sensors' analog/digital filters (the MPU6050's DLPF, the FSR mount's two lags) must see
-the signal at every 2 ms physics step: sampled at the sensor's own rate instead, the
-tendon-limit chatter and the foot impacts would alias into the readings. Stepping them from
-Python after each `mj_step` cost ~25 us per step (about a quarter of the whole simulation on
-grass). `BlockFilter` gives the same states from the tick's recorded inputs with two small
-matrix products: for s_k = A s_{k-1} + b x_k (k = 0..n-1, one row of x per physics step),
+A sensor's filter (the MPU6050's DLPF on six channels) must see the signal at every 2 ms
+physics step: sampled at the sensor's own rate instead, the foot impacts and the tendon-limit
+chatter would alias into the readings. Stepping it with numpy after each `mj_step` cost ~4
+numpy calls per step; `BlockFilter` gives the same states from the tick's recorded inputs
+with two small matrix products: for s_k = A s_{k-1} + b x_k (k = 0..n-1, one row of x per physics step),
 
     s_k = A^(k+1) s_{-1} + sum_{j <= k} A^(k-j) b x_j,
 
 with the powers precomputed for the tick's n steps. Same recurrence, other rounding (~1e-16
 relative), so quantised readings are the same in practice (tests/sim/test_block_filter.py).
+(The FSR mount's two scalar lags stay a plain-float loop: cheaper than any numpy call.)
 """
 
 from __future__ import annotations
@@ -50,11 +50,3 @@ class BlockFilter:
 def first_order(alpha: float, n: int) -> BlockFilter:
     """s_k = s_{k-1} + alpha (x_k - s_{k-1}): one exponential lag."""
     return BlockFilter(np.array([[1.0 - alpha]]), np.array([alpha]), n)
-
-
-def two_cascaded_lags(alpha: float, n: int) -> BlockFilter:
-    """Two equal lags in series (fsr_model.MountFilter): states (stage1, stage2)."""
-    keep = 1.0 - alpha
-    return BlockFilter(
-        np.array([[keep, 0.0], [alpha * keep, keep]]), np.array([alpha, alpha * alpha]), n
-    )

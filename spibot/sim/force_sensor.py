@@ -6,15 +6,12 @@ compliance, ADC counts) is `spibot.core.fsr_model`.
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
 from spibot.core import fsr_model
 from spibot.core.fsr_model import ForceSensorParams
 from spibot.devices import ForceReading
-from spibot.sim.block_filter import BlockFilter, two_cascaded_lags
 from spibot.sim.sensor_support import find_id, next_slot, pick_fault
 from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
@@ -56,7 +53,6 @@ class SimForceSensor:
         self._period = 1.0 / p.rate_hz
         self._next_sample = 0.0
         self._out: ForceReading | None = None
-        self._block: BlockFilter | None = None
 
     @property
     def tether_force_n(self) -> float:
@@ -82,23 +78,20 @@ class SimForceSensor:
 
     def advance(self, times: np.ndarray, rows: np.ndarray) -> None:
         """The physics steps of one tick at once: `times[k]` and `rows[k]` (data.sensordata
-        after step k). Same mount filter and samples as `update` at every step."""
-        raw = np.maximum(rows[:, self._adr : self._adr + 1], 0.0)
+        after step k). The same mount filter steps and samples as `update` at every step,
+        on plain floats (two scalar lags cost less in Python than any numpy call)."""
+        forces = rows[:, self._adr].tolist()
         if self._filter is None:
-            self._filter = fsr_model.MountFilter(self.params.mount_tau_s, float(raw[0, 0]))
-        if self._block is None or self._block.n != len(times):
-            dt = self.model.opt.timestep
-            self._block = two_cascaded_lags(
-                1.0 - math.exp(-dt / self.params.mount_tau_s), len(times)
-            )
-        start = np.array([[self._filter.stage1], [self._filter.stage2]])
-        states = self._block.run(start, raw)[:, :, 0]  # (n, 2): stage1, stage2
-        self._filter.stage1, self._filter.stage2 = float(states[-1, 0]), float(states[-1, 1])
-        self._last_t = float(times[-1])
-        for k in np.flatnonzero(times + 1e-9 >= self._next_sample):
-            t = float(times[k])
+            self._filter = fsr_model.MountFilter(self.params.mount_tau_s, max(forces[0], 0.0))
+            self._last_t = float(times[0])
+        step, mount = self._filter.step, self._filter
+        last_t = self._last_t if self._last_t is not None else float(times[0])
+        for t, raw in zip(times.tolist(), forces, strict=True):
+            step(max(raw, 0.0), t - last_t)
+            last_t = t
             if t + 1e-9 >= self._next_sample:
-                self._sample(t, float(states[k, 1]))
+                self._sample(t, mount.value)
+        self._last_t = last_t
 
     def _sample(self, t: float, mount_force_n: float) -> None:
         # The slow error's exact step spans the whole time since the previous sample.

@@ -111,6 +111,7 @@ class SimImu:
             ],
             3,
         )
+        self._lsb_list = self._lsb.tolist()
         self._idx = np.r_[self._acc_adr : self._acc_adr + 3, self._gyro_adr : self._gyro_adr + 3]
         if self._gyro_adr == self._acc_adr + 3:  # the usual layout: one slice, no gather
             self._idx = slice(self._acc_adr, self._acc_adr + 6)
@@ -164,9 +165,11 @@ class SimImu:
     def _sample(self, t: float, state: np.ndarray) -> None:
         self._next_sample = next_slot(t, 0.0, self._period)
         x = self._map @ state + self._bias + self._sigma * self._rng.standard_normal(6)
-        # The int16 register's range (np.minimum/maximum: np.clip's wrapper costs more here).
-        codes = np.minimum(np.maximum(np.round(x / self._lsb), -32768.0), 32767.0)
-        values = (codes * self._lsb).tolist()
+        # Quantised to the int16 registers on plain floats (Python's round, like np.round,
+        # rounds half to even: the same codes, without four numpy calls per sample).
+        values = [
+            _int16(v) * lsb for v, lsb in zip((x / self._lsb).tolist(), self._lsb_list, strict=True)
+        ]
         faulted = self._fault.apply(t, (tuple(values[:3]), tuple(values[3:])))
         if faulted is DROPPED:
             return
@@ -176,3 +179,9 @@ class SimImu:
     def read(self) -> ImuReading | None:
         out, self._out = self._out, None
         return out
+
+
+def _int16(v: float) -> float:
+    """The register's code for v LSBs: rounded half to even (as np.round), clipped; NaN stays."""
+    clipped = min(max(v, -32768.0), 32767.0)
+    return float(round(clipped)) if clipped == clipped else clipped

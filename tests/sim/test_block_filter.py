@@ -6,8 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from spibot.core.fsr_model import MountFilter
-from spibot.sim.block_filter import BlockFilter, first_order, two_cascaded_lags
+from spibot.sim.block_filter import BlockFilter, first_order
 from spibot.sim.sensors import make_robot_sensors
 from spibot.sim.world import SimWorld
 from spibot.world.scenarios import sample_episode
@@ -22,19 +21,6 @@ def test_first_order_block_equals_the_recurrence():
     for k in range(10):
         s += 0.4 * (x[k] - s)
         assert block[k] == pytest.approx(s, rel=1e-12, abs=1e-12)
-
-
-def test_two_lags_block_equals_the_mount_filter():
-    rng = np.random.default_rng(2)
-    x = rng.uniform(0, 30, size=10)
-    mount = MountFilter(0.01, 5.0)
-    mount.stage1 = 7.0
-    start = np.array([[7.0], [5.0]])
-    dt = 0.002
-    block = two_cascaded_lags(1.0 - np.exp(-dt / 0.01), 10).run(start, x[:, None])[:, :, 0]
-    for k in range(10):
-        mount.step(float(x[k]), dt)
-        assert block[k] == pytest.approx([mount.stage1, mount.stage2], rel=1e-12)
 
 
 def test_bad_shapes_are_refused():
