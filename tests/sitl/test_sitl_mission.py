@@ -103,14 +103,16 @@ def test_killing_the_robot_runs_the_drone_failsafe_and_the_report_says_so(tmp_pa
     assert report["link"]["robot_failsafes_source"].startswith("robot log")
 
 
-def test_a_seeded_grass_mission_runs_to_a_verdict(tmp_path):
+def test_a_seeded_grass_mission_with_three_processes(tmp_path):
     # `--config`'s robot sections reach the robot program (its params.yaml, its summary)
     config = MissionConfig.model_validate(
         {"runtime": {"link_failsafe_s": 3.5}, "selection": {"C_a": 3.25}}
     )
     report = run_sitl(SitlOptions("grass", 1, tmp_path, config=config))
-    assert report["success"] or report["failure_reason"]  # see the pontoon test
-    assert not report["claimed_success"] or report["success"]
+    # Retrieved in 3 of 3 runs beside other campaigns at load 10-13 on 2 cores (edge-timed
+    # echoes, lock-step reply timeouts: docs/sitl.md), first landing, ground 12.3 s.
+    assert report["success"], (report["failure_reason"], report["sitl"]["what_happened"])
+    assert report["claimed_success"]
     assert {p["name"] for p in report["processes"]} == {"world", "robot", "drone"}
     assert all(report["devices"][name]["bytes_out"] > 0 for name in ("servo_bus", "winch"))
     (robot_summary,) = (tmp_path / "robot" / "logs").glob("robot-*.summary.json")
