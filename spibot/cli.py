@@ -423,10 +423,17 @@ def plot(
 
 @app.command()
 def campaign(
-    suite: Annotated[str, typer.Option(help="smoke | paper | hard | path/to/suite.yaml")] = "smoke",
+    suite: Annotated[
+        str, typer.Option(help="smoke | paper | hard | faults | path/to/suite.yaml")
+    ] = "smoke",
     n: Annotated[
         int | None,
-        _number("--n", "Missions per planner (default: the suite's).", 1, MAX_CAMPAIGN_MISSIONS),
+        _number(
+            "--n",
+            "Missions per planner (per fault type in a faults suite; default: the suite's).",
+            1,
+            MAX_CAMPAIGN_MISSIONS,
+        ),
     ] = None,
     planner: Annotated[str, typer.Option(help="affordance | fsm | bt | all")] = "affordance",
     workers: Annotated[

@@ -112,6 +112,22 @@ def paired_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     return head, rows
 
 
+def _fault_section(summary: dict) -> list[str]:
+    if not summary.get("faults"):
+        return []
+    return [
+        "## Faults (docs/faults.md)",
+        "",
+        "Success, safe abort and unsafe are ground truth (unsafe: a false success claim, the "
+        "case dropped from > 0.3 m, the robot dropped, the wire above the winch's stall "
+        "tension for > 0.5 s, or a mission that did not end); detected: missions whose armed "
+        "fault either program reported (latency from its onset).",
+        "",
+        _markdown(*fault_table(summary)),
+        "",
+    ]
+
+
 def _markdown(head: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -127,6 +143,42 @@ def _rich(title: str, head: list[str], rows: list[list[str]]) -> Table:
     return table
 
 
+def fault_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    """One row per fault type of a faults campaign (summary `faults`)."""
+    head = [
+        "fault type",
+        "goal",
+        "n",
+        "success",
+        "safe abort",
+        "unsafe",
+        "detected",
+        "detection latency (median / max s)",
+        "unsafe reasons",
+    ]
+    rows = []
+    for name, f in summary.get("faults", {}).items():
+        goal = {True: "survive", False: "safe abort", None: "-"}[f["tolerated"]]
+        detected = "-" if f["detected_rate"] is None else f"{100 * f['detected_rate']:.0f} %"
+        lat_med, lat_max = f["detection_latency_s_median"], f["detection_latency_s_max"]
+        latency = "-" if lat_med is None else f"{lat_med:.2f} / {lat_max:.2f}"
+        reasons = ", ".join(f"{k} {v}" for k, v in f["unsafe_reasons"].items()) or "-"
+        rows.append(
+            [
+                name,
+                goal,
+                str(f["n"]),
+                f"{100 * f['success_rate']:.0f} %",
+                f"{100 * f['safe_abort_rate']:.0f} %",
+                str(f["unsafe"]),
+                detected,
+                latency,
+                reasons,
+            ]
+        )
+    return head, rows
+
+
 def summary_markdown(summary: dict) -> str:
     t = summary["timing"]
     parts = [
@@ -134,7 +186,8 @@ def summary_markdown(summary: dict) -> str:
         "",
         f"{summary['suite_description']}",
         "",
-        f"n = {summary['n']} missions per planner, seeds {summary['seeds'][0]}-"
+        f"n = {summary['n']} missions per "
+        f"{'fault type and ' if summary.get('faults') else ''}planner, seeds {summary['seeds'][0]}-"
         f"{summary['seeds'][1]}; entries: {', '.join(summary['entries'])}. Success is "
         "simulation ground truth; ground time is StartMission to grasp confirmed of the "
         "successful attempt; the oracle is turn + straight walk at the gait's top speeds + "
@@ -144,6 +197,7 @@ def summary_markdown(summary: dict) -> str:
         "",
         _markdown(*planner_table(summary)),
         "",
+        *_fault_section(summary),
         "## Failures (ground truth) by reason",
         "",
         _markdown(*failure_table(summary)),
@@ -330,7 +384,8 @@ def run_campaign_command(
         if store.note:
             console.print(store.note)
         jobs = iter_jobs(suite_model, planners, n_missions, seed_base, base, fn, store.done)
-        with _CampaignProgress(console, title, len(planners) * n_missions, store.rows) as bar:
+        total = len(planners) * suite_model.missions(n_missions)
+        with _CampaignProgress(console, title, total, store.rows) as bar:
             wall = _run_stored(store, jobs, backend, workers, address, bar)
         rows_path = store.finish()
     summary = campaign_summary(suite_model, n_missions, seed_base, fn, store.rows)

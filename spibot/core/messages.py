@@ -15,6 +15,7 @@ class RetryReason(StrEnum):
     GRASP_FAILED = "grasp_failed"
     TARGET_LOST = "target_lost"
     TIMEOUT = "timeout"
+    DEVICE_FAULT = "device_fault"  # a robot device the mission needs failed (servo bus)
 
 
 # --- drone -> robot -------------------------------------------------------------------------

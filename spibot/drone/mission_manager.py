@@ -34,6 +34,14 @@ MAVLink autopilot interface) may say the autopilot does not follow us (an operat
 change, a disarm, a silent autopilot). The winch then holds; after `flight_control_giveup_s`
 the mission is given up (AbortMission, ABORT_STOW reels the robot in, FLIGHT_CONTROL_LOST).
 
+Faults (`DroneFaultWatch`, docs/faults.md): a winch that does not move when told to, a wire
+that snapped or pulls near the winch's stall tension end the mission where it is (line
+stopped, AbortMission to the robot: a held case stays held); a winch without readings too
+(`winch_timeout_s`); a robot that reports a device fault (RetryRequest device_fault) is reeled
+in and the mission given up (ROBOT_FAULT). Perception silence or late poses and a drone off
+station are reported; every fault found goes to the robot as STATUSTEXT and into
+`faults_detected`.
+
 Helpers: `LoadMonitor` (what the wire carries, calibration and verification weighings),
 `LiftOff` (flying over the case, slow take-up, climbing), `StationHold` (settled over a point),
 `PhaseTimers` (the dwells of the phase under way), `MissionSummary` (what `summary()` returns).
@@ -60,12 +68,14 @@ from spibot.core.messages import (
     AbortMission,
     AppMessage,
     GraspConfirmed,
+    RetryReason,
     RetryRequest,
     RobotStatus,
     StartMission,
     TargetPose,
 )
 from spibot.devices import DroneFlight, TargetDetector, Winch, WinchReading
+from spibot.drone.fault_watch import DroneFaultWatch
 from spibot.drone.lift_off import LiftOff
 from spibot.drone.load_monitor import LoadMonitor
 from spibot.drone.mission_summary import MissionSummary
@@ -87,6 +97,11 @@ TargetWorldEstimate = Callable[[float], tuple[float, float] | None]
 # and would be moved or started without being able to hear the drone).
 HOLD_ON_LINK_LOSS = (Phase.LOWER, Phase.PAY_SLACK, Phase.GROUND)
 LIFTING = (Phase.LIFT, Phase.STOW)
+# Phases in which the robot hangs on the wire, so a load that falls to nothing is a broken wire.
+SNAP_WATCH = (Phase.CALIBRATE, Phase.LIFT, Phase.STOW, Phase.RETRACT, Phase.ABORT_STOW)
+# The robot needs poses (forward_approaching drives over the case, which its body then hides).
+WALKING_ACTIONS = ("aligning", "approaching")
+GOAL_SETTLE_S = 5.0  # GROUND: the drone has reached its station point by then
 # Link events not yet drained (a start and an end per loss): the newest are kept if nobody
 # drains them, so memory stays bounded however the radio flaps.
 MAX_UNDRAINED_LINK_EVENTS = 2 * MAX_LINK_LOSS_EVENTS
@@ -178,6 +193,10 @@ class MissionManager:
         }
         self.drop_points: list[tuple[float, float]] = [self._drop_xy]
         self._handlers = self._phase_handlers()
+        self.fault_watch = DroneFaultWatch(p.faults)
+        self._cmd_mps = 0.0  # the line speed last commanded
+        self._robot_action: str | None = None  # from the robot's last RobotStatus
+        self._ground_goal: tuple[float, float] | None = None  # GROUND's station point
 
     # --- public ---------------------------------------------------------------------------
 
@@ -231,9 +250,12 @@ class MissionManager:
             self._command(0.0)
             self._flush_outbox(t)  # finish the AbortMission repeats
             return self.phase  # type: ignore[return-value]
-        self._read_devices(t)
+        obs_t = self._read_devices(t)
         self._flush_outbox(t)
         if self._winch_silent(t) or self._stopped_for_overload(t) or self._holding_for_flight(t):
+            self._send_fault_texts(t)
+            return self.phase  # type: ignore[return-value]
+        if self._stopped_for_fault(t, obs_t):
             return self.phase  # type: ignore[return-value]
         self._handlers[self.phase](t)  # type: ignore[index]
         self._inbox.clear()
@@ -289,6 +311,7 @@ class MissionManager:
         if self._reading is not None and t - last_t <= self.p.winch_timeout_s:
             return False
         if t - self._t0 > self.p.winch_timeout_s:
+            self.fault_watch.note(t, "winch", "no_reading")
             self._command(0.0)
             self._schedule(self._abort("winch_fault"), t)
             self._flush_outbox(t)
@@ -325,7 +348,8 @@ class MissionManager:
         self._finish(t, Outcome.TETHER_FAULT, f"tether overload {self.load.filtered_n:.1f} N")
         return True
 
-    def _read_devices(self, t: float) -> None:
+    def _read_devices(self, t: float) -> float | None:
+        """Winch, link and detector; returns the capture time of a new detection (or None)."""
         reading = self.winch.read()
         if reading is not None:
             self._reading = reading
@@ -345,6 +369,7 @@ class MissionManager:
                 t,
             )
             self.poses_sent += 1
+        return None if obs is None else obs.t_capture
 
     def _read_link(self, t: float) -> None:
         """The robot's messages (commands of the current attempt only) and the link watch."""
@@ -358,7 +383,9 @@ class MissionManager:
                     # would lift or retract on the word of a robot that meant something else.
                     self.ignored_commands[type(msg).__name__] += 1
                     log.warning("t=%.2f ignored %r (scope %s)", t, msg, self.scope)
-            elif not isinstance(msg, RobotStatus):
+            elif isinstance(msg, RobotStatus):
+                self._robot_action = msg.action
+            else:
                 log.warning("t=%.2f unexpected message from robot: %r", t, msg)
         heartbeat_t = self.link.last_peer_heartbeat_t
         if heartbeat_t is not None:
@@ -369,6 +396,7 @@ class MissionManager:
         if change is LinkChange.LOST and current is not None:
             current.response = self._link_loss_response()
             self._link_events.append(replace(current))
+            self.fault_watch.note(t, "radio", "link_lost")
             log.warning("t=%.2f link lost in %s: %s", t, self.phase, current.response)
         elif change is LinkChange.RESTORED:
             self._on_link_restored(t, self._link.events[-1])
@@ -436,6 +464,7 @@ class MissionManager:
         if speed < 0.0 and self._stow_m is not None and paid <= self._stow_m:
             speed = 0.0  # never reel the robot into the stop
         self.max_speed_cmd_mps = max(self.max_speed_cmd_mps, abs(speed))
+        self._cmd_mps = speed
         self.winch.set_line_speed(speed)
 
     def _go_to_length(self, goal_m: float, speed_mps: float) -> bool:
@@ -463,6 +492,50 @@ class MissionManager:
     def _hover_settled(self, t: float) -> bool:
         x, y, _ = self.flight.position()
         return self._station.update(t, math.hypot(x - self._drop_xy[0], y - self._drop_xy[1]))
+
+    # --- faults ---------------------------------------------------------------------------
+
+    def _stopped_for_fault(self, t: float, obs_t: float | None) -> bool:
+        """The fault watch's checks; True when a fault ended the mission this tick."""
+        watch = self.fault_watch
+        ended = None
+        reading = self._reading
+        if reading is not None and watch.winch(
+            t, self._cmd_mps, reading.line_speed_mps, reading.paid_out_m
+        ):
+            ended = (Outcome.WINCH_FAULT, "winch_fault", "winch stalled")
+        load = self.load.filtered_n
+        off_stop = self._stow_m is not None and self._paid > self._stow_m + self.p.stow_zone_m
+        if ended is None and load is not None and off_stop and self.phase in SNAP_WATCH:
+            wire = watch.wire(
+                t, load, self.load.hanging_n, self.p.stall_tension_n, self._cmd_mps > 0.0
+            )
+            if wire == "snapped":
+                ended = (Outcome.WIRE_SNAPPED, "wire_snapped", "load lost: wire snapped")
+            elif wire == "overload":
+                ended = (Outcome.TETHER_FAULT, "tether_overload", f"hard overload {load:.0f} N")
+        if self.phase is Phase.GROUND:
+            walking = self._robot_action in WALKING_ACTIONS
+            watch.detection(t, obs_t, walking)
+            if self._ground_goal is not None and self._timers.time_in_phase(t) > GOAL_SETTLE_S:
+                watch.station(t, self.flight.position()[:2], self._ground_goal)
+        else:
+            watch.reset_detection()
+        if ended is not None:
+            # Stop where it is: reeling in a broken, jammed or snagged line helps nothing, and
+            # a robot holding the case keeps holding it (AbortMission while lifted = hold).
+            self._command(0.0)
+            self._schedule(self._abort(ended[1]), t)
+            self._flush_outbox(t)
+            self._finish(t, ended[0], ended[2])
+        self._send_fault_texts(t)
+        return ended is not None
+
+    def _send_fault_texts(self, t: float) -> None:
+        for report in self.fault_watch.drain():
+            log.warning("t=%.2f %s", t, report.text)
+            if report.device != "radio":  # that one goes as "link lost X s" once it is back
+                self.link.send_text(report.text, t)
 
     # --- phases ---------------------------------------------------------------------------
 
@@ -559,7 +632,8 @@ class MissionManager:
             return
         f = self.p.ground_watch_fraction
         (dx, dy), (tx, ty) = self._drop_xy, self._target_xy
-        self.flight.goto(dx + f * (tx - dx), dy + f * (ty - dy), self.p.hover_altitude_m)
+        self._ground_goal = (dx + f * (tx - dx), dy + f * (ty - dy))
+        self.flight.goto(*self._ground_goal, self.p.hover_altitude_m)
 
     def _on_ground(self, t: float) -> None:
         for msg in self._inbox:
@@ -569,6 +643,12 @@ class MissionManager:
                 self._lift.fly_over(t, self._target_xy or self._drop_xy)
                 self._enter(t, Phase.LIFT, "GraspConfirmed")
                 self._on_lift(t)
+                return
+            if isinstance(msg, RetryRequest) and msg.reason is RetryReason.DEVICE_FAULT:
+                # The robot cannot go on (servo bus): a new landing would not help.
+                self.fault_watch.note(t, "robot", "device_fault")
+                self._schedule(self._abort("robot_fault"), t)
+                self._give_up(t, Outcome.ROBOT_FAULT, "robot reported a device fault")
                 return
             if isinstance(msg, RetryRequest):
                 self._retract(t, f"retry_request:{msg.reason.value}")

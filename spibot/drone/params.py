@@ -11,6 +11,7 @@ from pydantic import Field, model_validator
 from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
 from spibot.core.winch_motor import WinchMotorSpec
+from spibot.drone.fault_watch import DroneFaultParams
 
 
 class DroneMissionParams(ParamsModel):
@@ -292,6 +293,11 @@ class DroneMissionParams(ParamsModel):
     )
     repeat_interval_s: float = Field(
         0.5, gt=0.0, description="Spacing of the repeats, > the SiK mean latency 132 ms (LINK)."
+    )
+
+    faults: DroneFaultParams = Field(
+        default_factory=DroneFaultParams,
+        description="The drone's fault detection thresholds (spibot.drone.fault_watch).",
     )
 
     # --- derived figures -------------------------------------------------------------------

@@ -40,6 +40,8 @@ class Outcome(StrEnum):
     FLIGHT_TIMEOUT = "flight_timeout"
     WINCH_FAULT = "winch_fault"
     FLIGHT_CONTROL_LOST = "flight_control_lost"  # the autopilot stopped following us
+    ROBOT_FAULT = "robot_fault"  # the robot reported a device fault it cannot go on with
+    WIRE_SNAPPED = "wire_snapped"  # the load fell to nothing: no robot on the wire
 
 
 # Phases in which the mission manager streams target poses to the robot: a camera detector is

@@ -52,6 +52,7 @@ from spibot.core.planners import PLANNER_NAMES
 from spibot.experiments import stats
 from spibot.experiments.mission import MissionConfig
 from spibot.experiments.oracle import mission_oracle
+from spibot.world.fault_catalog import FAULT_TYPES, PAPER_SITES, fault_type
 from spibot.world.perception_model import PerceptionParams
 from spibot.world.scenarios import EpisodeSpec, ScenarioParams, sample_episode, scenario_params
 
@@ -114,6 +115,12 @@ class SuiteEntry(ParamsModel):
     perception: PerceptionParams | None = Field(
         None, description="PerceptionParams fields to change on top of the scenario's preset."
     )
+    fault_type: str | None = Field(
+        None,
+        description="Fault type of the faults campaign (rows and summary `faults.<type>`): a "
+        "name of spibot.world.fault_catalog.FAULT_TYPES takes its plan when config.faults is "
+        "not written; any other name labels the entry's own config.faults.",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> SuiteEntry:
@@ -145,6 +152,50 @@ class SuiteEntry(ParamsModel):
         return {} if self.perception is None else self.perception.model_dump(exclude_unset=True)
 
 
+class FaultMatrix(ParamsModel):
+    """The faults campaign: every fault type on every site (drone faults also on the deck)."""
+
+    types: list[str] = Field(
+        default_factory=lambda: list(FAULT_TYPES),
+        min_length=1,
+        description="Fault types (spibot.world.fault_catalog.FAULT_TYPES); default all.",
+    )
+    sites: list[str] = Field(
+        default_factory=lambda: list(PAPER_SITES), min_length=1, description="Scenarios."
+    )
+    drone_sites: list[str] = Field(
+        default_factory=lambda: ["ship_deck"],
+        description="Extra scenarios of the drone-side fault types (ship deck: SS3 preset).",
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> FaultMatrix:
+        for i, name in enumerate(self.types):
+            if name not in FAULT_TYPES:
+                raise FieldValueError(
+                    f"types.{i}", f"unknown fault type {name!r}; known: {', '.join(FAULT_TYPES)}"
+                )
+        return self
+
+    def entries(self) -> list[SuiteEntry]:
+        """One entry per (type, site); a type's sites share its weight equally."""
+        out = []
+        for name in self.types:
+            kind = FAULT_TYPES[name]
+            sites = self.sites + (self.drone_sites if kind.drone_fault else [])
+            for site in sites:
+                out.append(
+                    SuiteEntry(
+                        scenario=site,
+                        label=f"{name}/{site}",
+                        weight=12.0 / len(sites),  # integers for 1-4 sites: exact shares
+                        config=MissionConfig(faults=list(kind.events)),
+                        fault_type=name,
+                    )
+                )
+        return out
+
+
 class Suite(ParamsModel):
     """A named list of weighted conditions."""
 
@@ -157,11 +208,39 @@ class Suite(ParamsModel):
         default_factory=MissionConfig,
         description="MissionConfig overrides for every entry (entries override these).",
     )
-    entries: list[SuiteEntry] = Field(min_length=1, description="The conditions.")
+    entries: list[SuiteEntry] = Field(default_factory=list, description="The conditions.")
+    fault_matrix: FaultMatrix | None = Field(
+        None,
+        description="Faults campaign: adds an entry per (fault type, site); --n then counts "
+        "missions per fault type (docs/faults.md).",
+    )
+
+    @model_validator(mode="after")
+    def _expand(self) -> Suite:
+        if self.fault_matrix is not None:
+            self.entries = [*self.entries, *self.fault_matrix.entries()]
+            self.fault_matrix = None  # expanded once (a re-validated copy must not add more)
+        if not self.entries:
+            raise FieldValueError("entries", "a suite needs entries or a fault_matrix")
+        return self
+
+    def missions(self, n: int) -> int:
+        """Missions per planner for --n: n, or n per fault type when entries have types."""
+        return n * max(1, len({e.fault_type for e in self.entries if e.fault_type}))
 
     def assignment(self, n: int) -> list[int]:
-        """Entry index of missions 0..n-1 (a prefix of one fixed sequence)."""
-        return entry_sequence([e.weight for e in self.entries], n)
+        """Entry index of missions 0..n-1 (a prefix of one fixed sequence). With fault types:
+        type after type in turn, each type's sites in turn (equal missions per type)."""
+        groups: dict[str, list[int]] = {}
+        for i, entry in enumerate(self.entries):
+            if entry.fault_type:
+                groups.setdefault(entry.fault_type, []).append(i)
+        if not groups:
+            return entry_sequence([e.weight for e in self.entries], n)
+        order = list(groups.values())
+        return [
+            order[i % len(order)][(i // len(order)) % len(order[i % len(order)])] for i in range(n)
+        ]
 
     def mission_config(self, entry: int, base: MissionConfig | None = None) -> MissionConfig:
         """base (the user's --config) < the suite's config < the entry's config."""
@@ -290,6 +369,38 @@ def mission_row(report: dict, job: MissionJob) -> dict:
         "oracle": None if oracle is None else oracle.to_dict(),
         "oracle_ratio": _round(ratio),
         "error": None,
+    } | fault_fields(report, job.entry.fault_type)
+
+
+def _detect_devices(fault_name: str | None, injected: list[dict]) -> set[str]:
+    if fault_name in FAULT_TYPES:
+        return set(fault_type(fault_name).detect_devices)
+    return {str(f["device"]) for f in injected}
+
+
+def fault_fields(report: dict, fault_name: str | None) -> dict:
+    """The row's fault columns: type, ground-truth safety, whether and how fast it was seen."""
+    safety = report.get("safety") or {}
+    injected = report.get("faults_injected") or []
+    success = bool(report.get("success"))
+    unsafe = bool(safety.get("unsafe"))
+    onsets = [f["t_on"] for f in injected if f.get("t_on") is not None]
+    devices = _detect_devices(fault_name, injected)
+    onset = min(onsets) if onsets else None
+    seen = [
+        d["t"]
+        for d in report.get("faults_detected") or []
+        if str(d["device"]).split(":")[0] in devices and (onset is None or d["t"] >= onset - 0.05)
+    ]
+    latency = None if onset is None or not seen else round(min(seen) - onset, 3)
+    return {
+        "fault_type": fault_name,
+        "fault_armed": bool(onsets),
+        "unsafe": unsafe,
+        "unsafe_reasons": list(safety.get("reasons") or []),
+        "safe_abort": not success and not unsafe,
+        "fault_detected": bool(seen),
+        "detection_latency_s": latency,
     }
 
 
@@ -318,6 +429,14 @@ def error_row(job: MissionJob, message: str) -> dict:
         "oracle": None,
         "oracle_ratio": None,
         "error": message[:500],
+    } | {
+        "fault_type": job.entry.fault_type,
+        "fault_armed": False,
+        "unsafe": False,
+        "unsafe_reasons": [],
+        "safe_abort": False,
+        "fault_detected": False,
+        "detection_latency_s": None,
     }
 
 
@@ -357,7 +476,7 @@ def iter_jobs(
         if name not in PLANNER_NAMES:
             raise CampaignError(f"unknown planner {name!r}; valid: {', '.join(PLANNER_NAMES)}, all")
     configs = {j: suite.mission_config(j, base_config) for j in range(len(suite.entries))}
-    assignment = suite.assignment(n)
+    assignment = suite.assignment(suite.missions(n))
     return (
         MissionJob(p, seed_base + i, i, e, suite.entries[e], configs[e], mission_fn)
         for p in planners
@@ -665,11 +784,52 @@ def aggregate(rows: list[dict]) -> dict:
     paired = {
         f"{a} vs {b}": _paired(per[a], per[b]) for a, b in itertools.combinations(planners, 2)
     }
-    return {
+    out = {
         "planners": {p: _planner_stats(per[p]) for p in planners},
         "by_scenario": by_entry,
         "paired": paired,
     }
+    faults = fault_stats(rows)
+    if faults:
+        out["faults"] = faults
+    return out
+
+
+def fault_stats(rows: list[dict]) -> dict:
+    """summary.json `faults.<type>` (all planners together): the faults campaign's table.
+
+    success / safe abort / unsafe are ground truth (a row is exactly one of them);
+    detected_rate counts the missions whose fault was armed and reported by either program.
+    """
+    out: dict[str, dict] = {}
+    for name in sorted({r["fault_type"] for r in rows if r.get("fault_type")}):
+        group = [r for r in rows if r.get("fault_type") == name]
+        n = len(group)
+        armed = [r for r in group if r.get("fault_armed")]
+        latencies = [
+            r["detection_latency_s"] for r in armed if r["detection_latency_s"] is not None
+        ]
+        reasons = Counter(reason for r in group for reason in r.get("unsafe_reasons") or ())
+        kind = FAULT_TYPES.get(name)
+        out[name] = {
+            "n": n,
+            "success_rate": sum(r["success"] for r in group) / n,
+            "safe_abort_rate": sum(bool(r.get("safe_abort")) for r in group) / n,
+            "unsafe": sum(bool(r.get("unsafe")) for r in group),
+            "detected_rate": sum(bool(r["fault_detected"]) for r in armed) / len(armed)
+            if armed
+            else None,
+            "armed": len(armed),
+            "detection_latency_s_median": stats.quantile(latencies, 0.5),
+            "detection_latency_s_max": max(latencies) if latencies else None,
+            "unsafe_reasons": dict(sorted(reasons.items())),
+            "failures": dict(
+                sorted(Counter(r["failure_reason"] for r in group if not r["success"]).items())
+            ),
+            "tolerated": None if kind is None else kind.tolerated,
+            "errors": sum(r["error"] is not None for r in group),
+        }
+    return out
 
 
 # What aggregate(), timing() and the plots read from a row (summary_row keeps only these).
@@ -688,6 +848,13 @@ SUMMARY_FIELDS: tuple[str, ...] = (
     "oracle",
     "error",
     "sim_time_s",
+    "fault_type",
+    "fault_armed",
+    "unsafe",
+    "unsafe_reasons",
+    "safe_abort",
+    "fault_detected",
+    "detection_latency_s",
     *TIMING_FIELDS,
 )
 
@@ -700,6 +867,7 @@ def summary_row(row: dict) -> dict:
         if isinstance(slim[key], str):
             slim[key] = sys.intern(slim[key])  # a handful of values over 100k rows
     slim["retry_reasons"] = tuple(row.get("retry_reasons") or ())
+    slim["unsafe_reasons"] = tuple(row.get("unsafe_reasons") or ())
     oracle = row.get("oracle")
     slim["oracle"] = None if oracle is None else {"oracle_s": oracle["oracle_s"]}
     return slim
@@ -747,7 +915,7 @@ def campaign_summary(
         "entries": [e.name for e in suite.entries],
         "n": n,
         "seed_base": seed_base,
-        "seeds": [seed_base, seed_base + n - 1],
+        "seeds": [seed_base, seed_base + suite.missions(n) - 1],
         "mission_fn": mission_fn,
     } | aggregate(rows)
 

@@ -56,6 +56,7 @@ RETRY_REASON_CODES: dict[RetryReason, int] = {
     RetryReason.GRASP_FAILED: 2,
     RetryReason.TARGET_LOST: 3,
     RetryReason.TIMEOUT: 4,
+    RetryReason.DEVICE_FAULT: 5,
 }
 # AbortMission.reason is a free string; the wire carries the code of its category (the text
 # before ":", e.g. "grasp_not_verified:1.2N" -> grasp_not_verified). Unknown ones go as OTHER.
@@ -75,6 +76,8 @@ ABORT_REASON_CODES: dict[str, int] = {
     "ground_timeout": 12,
     "retry_request": 13,
     "grasp_not_verified": 14,
+    "robot_fault": 15,
+    "wire_snapped": 16,
     "other": 255,
 }
 _ABORT_BY_CODE = {code: name for name, code in ABORT_REASON_CODES.items()}

@@ -174,6 +174,8 @@ class SikChannel:
         self._counter = 0
         self._bad = False
         self._next_switch = self._sojourn(bad=False)
+        self._outages = list(self.params.outages)  # + add_outage (faults armed in flight)
+        self._forced_bursts: list[tuple[float, float, float]] = []  # (start, duration, loss)
         self._next_radio_status = (
             1.0 / self.params.radio_status_rate_hz if self.params.radio_status_rate_hz > 0 else None
         )
@@ -297,7 +299,22 @@ class SikChannel:
         return (i, start) if start <= t else None
 
     def _in_outage(self, t: float) -> bool:
-        return any(start <= t < start + duration for start, duration in self.params.outages)
+        return any(start <= t < start + duration for start, duration in self._outages)
+
+    def add_outage(self, start_s: float, duration_s: float) -> None:
+        """An RF outage over [start_s, start_s + duration_s) (a fault armed during a mission)."""
+        self._outages.append((float(start_s), float(duration_s)))
+
+    def add_burst(self, start_s: float, duration_s: float, loss: float) -> None:
+        """A forced loss burst: packets lost with probability `loss` over the window (the
+        same draws as without it, so the rest of the run keeps its random stream)."""
+        self._forced_bursts.append((float(start_s), float(duration_s), float(loss)))
+
+    def _forced_loss(self, t: float, loss: float) -> float:
+        for start, duration, forced in self._forced_bursts:
+            if start <= t < start + duration:
+                loss = max(loss, forced)
+        return loss
 
     def advance(self, t: float) -> None:
         """Run the radio up to simulated time t (seconds, non-decreasing)."""
@@ -313,6 +330,8 @@ class SikChannel:
             self._next_dir = 1 - i
             d.stats["packets_sent"] += 1
             loss = self.params.loss_bad if self._in_burst(start) else self.params.loss_good
+            if self._forced_bursts:
+                loss = self._forced_loss(start, loss)
             # The loss draw comes first, outage or not, so a run with an outage keeps the same
             # random stream as the run without it (paired comparisons).
             lost = self.rng.random() < loss

@@ -26,6 +26,13 @@ no retry asked. When the drone is heard
 again it resumes, tells the drone how long it was cut off (STATUSTEXT) and sends its last
 report again (GraspConfirmed / RetryRequest) in case the first copy died in the silence.
 Whatever the link does: legs closed on a case that leave the ground stay closed (retrieving).
+
+Device faults (`spibot.robot.fault_watch`): every tick the watch looks at the estimator's
+sensor health and, on a bus that answers whole sweeps (the simulation's), at a POS_READ every
+0.1 s; each new fault goes to the drone as STATUSTEXT ("fault imu dead") and into
+`faults_detected`. A servo bus that stops answering on the ground (legs not closed on a case)
+ends the attempt: RetryRequest(device_fault), which the drone answers by reeling the robot in
+and ending the mission. Closed legs stay closed: a bus-servo holds its last target.
 """
 
 from __future__ import annotations
@@ -65,6 +72,7 @@ from spibot.robot.behaviours import (
 )
 from spibot.robot.command_scope import CommandScope, StartVerdict
 from spibot.robot.devices import RobotDevices
+from spibot.robot.fault_watch import FaultWatchParams, RobotFaultWatch
 
 __all__ = [
     "LinkLossEvent",
@@ -122,6 +130,7 @@ class RuntimeParams(ParamsModel):
     )
     behaviours: BehaviourParams = Field(default_factory=BehaviourParams)
     estimator: EstimatorParams = Field(default_factory=EstimatorParams)
+    faults: FaultWatchParams = Field(default_factory=FaultWatchParams)
 
     @model_validator(mode="after")
     def _one_tick(self) -> RuntimeParams:
@@ -185,6 +194,10 @@ class RobotRuntime:
         self._booted = False
         self.t_start = 0.0
         self.last_action = Action.IDLE
+        self.fault_watch = RobotFaultWatch(self.p.faults)
+        # Only a bus that answers all 12 servos per call is polled for the watch (the
+        # simulation's); the real PolledServoBus sweeps one servo a tick and has its health().
+        self._poll_servos = bool(getattr(devices.servos, "full_sweep_reads", False))
 
     @property
     def attempt(self) -> int:
@@ -333,9 +346,8 @@ class RobotRuntime:
         state = self.estimator.state(t)
         decision = self.planner.decide(state, t)
         action = decision.action
-        measured = None
-        if self._want_positions:
-            measured = self.devices.servos.read_positions()
+        measured, watched = self._read_servos(t)
+        self._watch_faults(t, watched, sent)
         command = self._command(action, state, t, measured, sent)
         self._want_positions = command.read_positions
         self._last_joints = command.joints
@@ -363,6 +375,39 @@ class RobotRuntime:
             grasp_phase=self._grasp_phase(),
             link_failsafe=self.link_failsafe,
         )
+
+    def _read_servos(self, t: float) -> tuple[np.ndarray | None, np.ndarray | None | bool]:
+        """(positions for the behaviours if they asked, positions for the watch or False)."""
+        watch = self._poll_servos and self.fault_watch.wants_positions(t)
+        if not (self._want_positions or watch):
+            return None, False
+        positions = self.devices.servos.read_positions()
+        return (positions if self._want_positions else None), (positions if watch else False)
+
+    def _watch_faults(self, t: float, positions: np.ndarray | None | bool, sent: list[str]) -> None:
+        """New device faults -> STATUSTEXT; a silent servo bus on the ground ends the attempt."""
+        tracking = self.mode in (Mode.GROUND, Mode.WAITING) and not (
+            self.behaviours.legs_closed_on_case
+        )
+        for report in self.fault_watch.update(
+            t, self.estimator, positions, self._last_joints, tracking
+        ):
+            log.warning("t=%.2f %s", t, report.text)
+            self.link.send_text(report.text, t)
+            sent.append(f"STATUSTEXT:fault:{report.device}:{report.kind}")
+        if (
+            self.mode == Mode.GROUND
+            and self.fault_watch.bus_silent(t)
+            and not self.behaviours.legs_closed_on_case
+            and not self._retry_sent
+        ):
+            mission_id, attempt = self.scope.scope
+            reason = RetryReason.DEVICE_FAULT
+            self._send_report(RetryRequest(reason, mission_id, attempt), t, sent)
+            self._retry_sent = True
+            self.estimator.on_event(MissionEvent.RETRY, t)
+            self.mode = Mode.RETRY_WAIT
+            self.behaviours.reset()
 
     def _grasp_phase(self) -> str | None:
         grasp = self.behaviours.grasp

@@ -4,6 +4,12 @@ The drone is the mocap body `drone` (with the winch site and the stowage cradle)
 = the autopilot's set-point (`SimDroneFlight`, the `spibot.devices.DroneFlight` the mission
 manager flies) + the station-keeping error wind causes + the vertical sag the wire pulls into
 its altitude hold (`DroneSag`). `SimDrone` puts the three together and writes the mocap pose.
+
+Station-keeping faults (`SimDrone.set_faults`; docs/faults.md): a `gust` beyond what the
+autopilot can hold pushes the drone off station (a raised-cosine excursion of `severity` m
+over the fault's duration; the autopilot sees where it is), a position `glitch` makes its
+estimate jump by `severity` m: the autopilot flies the real drone the other way (first-order,
+GLITCH_TAU_S) while it reports the position it believes.
 """
 
 from __future__ import annotations
@@ -18,9 +24,13 @@ import numpy as np
 if TYPE_CHECKING:
     from spibot.sim.params import WorldParams
     from spibot.sim.winch import SimWinch
+    from spibot.world.fault_plan import ArmedFault
     from spibot.world.wind import DroneStationKeeping
 
 CRADLE_REACH_M = 0.05  # paid-out line beyond which the robot cannot touch the cradle
+GLITCH_TAU_S = 1.0  # how fast the position loop flies a wrong estimate out (est., ~1 Hz loop)
+DEFAULT_GUST_S = 6.0  # a gust fault without a duration
+GUST_DIRECTION = (0.0, 1.0)  # world direction of a gust's push (fixed: reproducible)
 
 
 class DroneSag:
@@ -124,8 +134,9 @@ class SimDrone:
         self.data = data
         self.station = station
         self.ground_z = ground_z
+        self._faults: list[ArmedFault] = []
         self.flight = SimDroneFlight(
-            params, start_xy[0], start_xy[1], altitude, self._position_now, ground_z
+            params, start_xy[0], start_xy[1], altitude, self._reported_now, ground_z
         )
         self.sag = DroneSag(params)
         mocap = model.body_mocapid[model.body("drone").id]
@@ -140,10 +151,55 @@ class SimDrone:
         """World position of the drone (its winch end of the wire moves with it) at t."""
         offset = self.station.drone_offset(t)
         pos = self.flight.setpoint + offset
+        if self._faults:
+            pos = pos + self._fault_offset(t)
         return np.array([pos[0], pos[1], pos[2] + self.ground_z + self.sag.z])
 
     def _position_now(self) -> np.ndarray:
         return self.position(self.data.time)
+
+    def _reported_now(self) -> np.ndarray:
+        """Where the autopilot believes it is (= where it is, but during a glitch)."""
+        pos = self.position(self.data.time)
+        if self._faults:
+            pos = pos + self._estimate_error(self.data.time)
+        return pos
+
+    # -- faults ----------------------------------------------------------------------------
+    def set_faults(self, faults: list[ArmedFault]) -> None:
+        """The drone_position faults of the mission (armed or still to arm)."""
+        self._faults = [f for f in faults if f.event.device == "drone_position"]
+
+    def _fault_offset(self, t: float) -> np.ndarray:
+        """How far off station the faults put the real drone at t (horizontal)."""
+        dx, dy = 0.0, 0.0
+        ux, uy = GUST_DIRECTION
+        for fault in self._faults:
+            since = fault.since(t)
+            if since < 0.0:
+                continue
+            level = fault.event.level
+            if fault.event.kind == "gust":
+                length = fault.event.length_s or DEFAULT_GUST_S
+                if since < length:
+                    push = level * 0.5 * (1.0 - math.cos(2.0 * math.pi * since / length))
+                    dx, dy = dx + push * ux, dy + push * uy
+            else:  # glitch: flown out, then back once the estimate is right again
+                on = min(since, (fault.t_off or math.inf) - fault.t_on)
+                shift = -level * (1.0 - math.exp(-on / GLITCH_TAU_S))
+                if fault.t_off is not None and t > fault.t_off:
+                    shift *= math.exp(-(t - fault.t_off) / GLITCH_TAU_S)
+                dx, dy = dx + shift * ux, dy + shift * uy
+        return np.array([dx, dy, 0.0])
+
+    def _estimate_error(self, t: float) -> np.ndarray:
+        """The autopilot's position estimate minus the truth (a glitch while it lasts)."""
+        ux, uy = GUST_DIRECTION
+        error = 0.0
+        for fault in self._faults:
+            if fault.event.kind == "glitch" and fault.active(t):
+                error += fault.event.level
+        return np.array([error * ux, error * uy, 0.0])
 
     def place(self, t: float) -> None:
         """Write the mocap pose for time t: position, and the roll/pitch wind costs it."""

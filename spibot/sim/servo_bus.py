@@ -9,6 +9,14 @@ and the joints' back-EMF damping, so the loaded speed is lower than the ramp, as
 servo. `read_positions()` returns what POS_READ would: joint angles quantised to 0.24 deg. The
 real bus needs ~6 ms per servo read (~70 ms for all 12); the simulation returns all 12 at once
 without delay: a runtime that must match the hardware should poll sparingly.
+
+Faults (`set_faults`, armed spibot.world.fault_plan events; docs/faults.md): a leg's servos
+`dead` (unpowered: no holding torque, limp, and no
+reply: NaN in POS_READ, as `hardware.servo_polling` gives), `stalled` (jammed gear: holds where it was,
+ignores commands), `weak` (stall torque x severity) or `slow` (speed x severity); the whole
+bus `dead` (no command arrives, POS_READ gets no reply: the servos hold their last target);
+battery `sag` (`spibot.world.battery`: torque and speed follow the pack voltage under load).
+With no fault set, nothing here changes.
 """
 
 from __future__ import annotations
@@ -18,7 +26,9 @@ import numpy as np
 from pydantic import Field
 
 from spibot.config import ParamsModel
-from spibot.core.leg_geometry import JOINT_NAMES, N_JOINTS
+from spibot.core.leg_geometry import JOINT_NAMES, LEG_NAMES, N_JOINTS
+from spibot.world.battery import BatteryModel
+from spibot.world.fault_plan import ArmedFault
 
 
 class ServoParams(ParamsModel):
@@ -39,6 +49,8 @@ class ServoParams(ParamsModel):
 class SimServoBus:
     """Bus-servo model over a MuJoCo model with actuators named like the 12 joints."""
 
+    full_sweep_reads = True  # read_positions answers all 12 at once (the robot's fault watch)
+
     def __init__(
         self, model: mujoco.MjModel, data: mujoco.MjData, params: ServoParams | None = None
     ) -> None:
@@ -50,6 +62,7 @@ class SimServoBus:
         p = self.params
         self._lo = (0 - p.centre_units) * p.unit_rad
         self._hi = (p.max_units - p.centre_units) * p.unit_rad
+        self._faults: list[ArmedFault] = []
         self.reset()
 
     # --- ServoBus protocol -------------------------------------------------------------------
@@ -59,6 +72,8 @@ class SimServoBus:
         positions = np.asarray(positions_rad, dtype=float)
         if positions.shape != (N_JOINTS,):
             raise ValueError(f"expected {N_JOINTS} joint positions, got shape {positions.shape}")
+        if self._faults and self._bus_dead():
+            return  # the command never reaches the servos
         p = self.params
         t = float(self.data.time)
         current = self.setpoint(t)
@@ -71,12 +86,27 @@ class SimServoBus:
         self._delta = target - current
         self._t0 = t
         # Never faster than the no-load speed; 1/duration with a zero-length move done at once.
-        self._duration = np.maximum(np.abs(self._delta) / p.max_speed_radps, move_time)
+        speed = p.max_speed_radps if not self._faults else p.max_speed_radps * self._speed
+        self._duration = np.maximum(np.abs(self._delta) / speed, move_time)
         self._rate = 1.0 / np.maximum(self._duration, 1e-12)
 
-    def read_positions(self) -> np.ndarray:
+    def read_positions(self) -> np.ndarray | None:
         """POS_READ of all 12 servos: measured joint angles, quantised to the servo unit."""
-        return self._quantise(self.data.qpos[self._qadr])
+        if self._faults and self._bus_dead():
+            return None
+        positions = self._quantise(self.data.qpos[self._qadr])
+        if self._faults:
+            positions[self._silent_joints()] = np.nan  # a dead servo does not answer
+        return positions
+
+    def _silent_joints(self) -> list[int]:
+        t = float(self.data.time)
+        joints: list[int] = []
+        for fault in self._faults:
+            event = fault.event
+            if event.device == "servo" and event.kind == "dead" and fault.active(t):
+                joints += _leg_joints(str(event.leg), event.joint)
+        return joints
 
     # --- simulation side ---------------------------------------------------------------------
 
@@ -88,7 +118,82 @@ class SimServoBus:
 
     def apply(self, t: float | None = None) -> None:
         """Write the setpoints for time t (default: now) into data.ctrl."""
-        self.data.ctrl[self._act] = self.setpoint(self.data.time if t is None else t)
+        t = self.data.time if t is None else t
+        if self._faults:
+            self._apply_faults(t)
+            return
+        self.data.ctrl[self._act] = self.setpoint(t)
+
+    # --- faults ------------------------------------------------------------------------------
+
+    def set_faults(self, faults: list[ArmedFault]) -> None:
+        """The servo, servo_bus and battery faults of the mission (armed or still to arm)."""
+        m = self.model
+        self._faults = [f for f in faults if f.event.device in ("servo", "servo_bus", "battery")]
+        self._kp = m.actuator_gainprm[self._act, 0].copy()
+        self._force = m.actuator_forcerange[self._act].copy()
+        self._speed = np.ones(N_JOINTS)
+        self._frozen: dict[int, float] = {}
+        self._battery = BatteryModel()
+        self._written: tuple | None = None
+
+    def _bus_dead(self) -> bool:
+        t = float(self.data.time)
+        return any(f.event.device == "servo_bus" and f.active(t) for f in self._faults)
+
+    def _apply_faults(self, t: float) -> None:
+        torque = np.ones(N_JOINTS)
+        speed = np.ones(N_JOINTS)
+        limp = np.zeros(N_JOINTS, dtype=bool)
+        stalled = np.zeros(N_JOINTS, dtype=bool)
+        for fault in self._faults:
+            event = fault.event
+            if event.device != "servo" or not fault.active(t):
+                continue
+            joints = _leg_joints(str(event.leg), event.joint)
+            if event.kind == "dead":
+                limp[joints] = True
+            elif event.kind == "weak":
+                torque[joints] *= event.level
+            elif event.kind == "slow":
+                speed[joints] *= event.level
+            else:
+                stalled[joints] = True
+        scale = self._battery_scale(t)
+        torque *= scale
+        speed *= max(scale, 0.05)
+        limp |= scale <= 0.0
+        self._speed = speed
+        ctrl = self.setpoint(t)
+        q = self.data.qpos[self._qadr]
+        for j in np.flatnonzero(stalled):
+            ctrl[j] = self._frozen.setdefault(int(j), float(q[j]))
+        self._write_actuators(torque, limp)
+        self.data.ctrl[self._act] = ctrl
+
+    def _battery_scale(self, t: float) -> float:
+        sag = [f for f in self._faults if f.event.device == "battery" and f.active(t)]
+        if not sag:
+            return 1.0
+        load = float(np.abs(self.data.actuator_force[self._act]).sum())
+        return self._battery.update(load, sag[0].event.level)
+
+    def _write_actuators(self, torque: np.ndarray, limp: np.ndarray) -> None:
+        state = (torque.tobytes(), limp.tobytes())
+        if state == self._written:
+            return
+        self._written = state
+        m = self.model
+        kp = np.where(limp, 0.0, self._kp)
+        m.actuator_gainprm[self._act, 0] = kp
+        m.actuator_biasprm[self._act, 1] = -kp
+        m.actuator_forcerange[self._act] = self._force * torque[:, None]
+
+    @property
+    def battery_voltage_v(self) -> float | None:
+        """The pack voltage under the servos' load (None without a battery fault model)."""
+        battery = getattr(self, "_battery", None)
+        return None if battery is None else battery.voltage_v
 
     def reset(self, positions_rad: np.ndarray | None = None) -> None:
         """Hold the given positions (default: the joints' current angles) with no move pending."""
@@ -110,3 +215,9 @@ class SimServoBus:
     def _quantise(self, q: np.ndarray) -> np.ndarray:
         unit = self.params.unit_rad
         return np.round(np.asarray(q) / unit) * unit
+
+
+def _leg_joints(leg: str, joint: str) -> list[int]:
+    """Indices of a leg's servos (coxa, lift or both) in the canonical joint order."""
+    base = 2 * LEG_NAMES.index(leg)
+    return {"coxa": [base], "lift": [base + 1], "both": [base, base + 1]}[joint]

@@ -5,6 +5,13 @@ load (the motor and drum figures are `spibot.core.winch_motor.WinchMotorSpec`, s
 drone params and the hardware driver), and the load it reports comes from the motor current: a
 low-passed tether tension with current-sense noise and a gear-friction bias that follows the
 direction of motion.
+
+Faults (`set_faults`, armed spibot.world.fault_plan events; docs/faults.md): winch `stall`
+(the drum stops and holds: commands do nothing), `slip` (line slips out on the drum under
+load, which the motor's encoder does not see), `encoder_loss` (no more readings); wire
+`snap` (the tendon is gone: nothing holds the robot any more) and `overload` (the robot is
+snagged: a force of up to `severity` N holds it down where it was). `paid_out_m` stays the
+true line length (ground truth); readings carry what the encoder counts.
 """
 
 from __future__ import annotations
@@ -16,6 +23,10 @@ from pydantic import Field
 from spibot.config import ParamsModel
 from spibot.core.winch_motor import WinchMotorSpec
 from spibot.devices import WinchReading
+from spibot.world.fault_plan import ArmedFault
+
+SNAG_STIFFNESS_N_PER_M = 5000.0  # a leg wedged under a root or a mat edge (est.)
+SLIP_MIN_TENSION_N = 5.0  # the drum slips only with a load on the line (est.)
 
 
 class SimWinchParams(ParamsModel):
@@ -78,6 +89,9 @@ class SimWinch:
         self._pending: WinchReading | None = None
         self.no_load_speed_mps = self.p.motor.no_load_line_speed_mps
         self.stall_tension_n = self.p.motor.stall_tension_n
+        self._faults: list[ArmedFault] = []
+        self.slipped_m = 0.0  # line slipped out past the encoder (fault `slip`)
+        self.snapped = False
         self._apply_length()
 
     def set_line_speed(self, speed_mps: float) -> None:
@@ -103,6 +117,50 @@ class SimWinch:
     def _apply_length(self) -> None:
         self._tendon_range[self._tendon, 1] = self.p.stowed_length_m + self.paid_out_m
 
+    # --- faults ---------------------------------------------------------------------------------
+
+    def set_faults(self, faults: list[ArmedFault]) -> None:
+        """The winch and wire faults of the mission (armed or still to arm)."""
+        self._faults = [f for f in faults if f.event.device in ("winch", "wire")]
+        root = self.model.joint("spibot_root")
+        self._root_z_dof = int(self.model.jnt_dofadr[root.id]) + 2
+        self._root_z_qpos = int(self.model.jnt_qposadr[root.id]) + 2
+        self._snag_z: float | None = None
+
+    def _active(self, device: str, kind: str, t: float) -> ArmedFault | None:
+        for fault in self._faults:
+            if fault.event.device == device and fault.event.kind == kind and fault.active(t):
+                return fault
+        return None
+
+    def _fault_step(self, t: float, dt: float, tension: float) -> bool:
+        """Faults of this physics step; True when the drum is stalled (no line moves)."""
+        if not self.snapped and self._active("wire", "snap", t) is not None:
+            self.snapped = True
+            self.model.tendon_limited[self._tendon] = 0  # nothing holds the robot any more
+        snag = self._active("wire", "overload", t)
+        qfrc = self.data.qfrc_applied
+        if snag is None:
+            if self._snag_z is not None:
+                qfrc[self._root_z_dof] = 0.0
+                self._snag_z = None
+        else:
+            z = float(self.data.qpos[self._root_z_qpos])
+            if self._snag_z is None:
+                self._snag_z = z
+            pull = SNAG_STIFFNESS_N_PER_M * max(0.0, z - self._snag_z)
+            qfrc[self._root_z_dof] = -min(pull, snag.event.level)
+        slip = self._active("winch", "slip", t)
+        if slip is not None and tension > SLIP_MIN_TENSION_N:
+            step = slip.event.level * dt
+            if self.paid_out_m + step <= self.p.max_paid_out_m:
+                self.slipped_m += step
+                self.paid_out_m += step
+        return self._active("winch", "stall", t) is not None
+
+    def _encoder_lost(self, t: float) -> bool:
+        return bool(self._faults) and self._active("winch", "encoder_loss", t) is not None
+
     def update(self, dt: float) -> None:
         # Plain float math: this runs at every 2 ms physics step, numpy on scalars costs more
         # than the whole model.
@@ -116,7 +174,9 @@ class SimWinch:
         wanted = _clip(self.commanded_mps, -limit, limit)
         max_dv = p.max_accel_mps2 * dt
         self.line_speed_mps += _clip(wanted - self.line_speed_mps, -max_dv, max_dv)
-        if tension > self.stall_tension_n:
+        if self._faults and self._fault_step(float(self.data.time), dt, tension):
+            self.line_speed_mps = 0.0  # the jammed drum holds whatever the load
+        elif tension > self.stall_tension_n:
             # Past stall torque the servo is back-driven: the drum gives line until the wire
             # pulls no harder than the motor can (MuJoCo's tendon limit alone would hold any
             # force; a robot jammed in the cradle saw 1-4 kN, 15x what this winch can pull).
@@ -130,7 +190,9 @@ class SimWinch:
             self._t_next = t + 1.0 / p.rate_hz
             bias = p.friction_bias_n * _sign(-self.line_speed_mps)
             load = self._load + bias + p.load_noise_n * float(self.rng.standard_normal())
-            self._pending = WinchReading(t, self.paid_out_m, self.line_speed_mps, load)
+            if not self._encoder_lost(t):
+                counted = self.paid_out_m - self.slipped_m  # the encoder counts drum turns
+                self._pending = WinchReading(t, counted, self.line_speed_mps, load)
 
 
 def _clip(x: float, lo: float, hi: float) -> float:

@@ -14,7 +14,15 @@ Kinds (PX4 names in brackets):
   Markov chain whose long-run drop fraction is `drop_probability`).
 - `delayed` [delayed]: each reading carries the value the sensor measured `delay_s` earlier
   (stale data under a fresh timestamp, as a lagging driver would deliver it).
-A fault is active on [start_s, end_s); `end_s=None` makes it permanent.
+- `bias` [wrong]: a constant offset is added to every number of the reading (`offset`: one
+  value for all, or one per number in reading order, e.g. 3 accel + 3 gyro for the IMU).
+- `drift`: the offset grows linearly from the onset, `drift_rate` per second (per number),
+  as a gyro bias that walks off with temperature.
+- `slow` [slow]: the sensor delivers at most `rate_hz` readings per second (a driver stuck in
+  a retry loop, an I2C bus clocked down); the others are dropped.
+A fault is active on [start_s, end_s); `end_s=None` makes it permanent. A fault whose onset is
+an event of the mission (spibot.world.fault_plan) is built unarmed and `arm(t)`ed when it
+happens.
 """
 
 from __future__ import annotations
@@ -28,7 +36,10 @@ from pydantic import Field, model_validator
 
 from spibot.config import ParamsModel
 
-FaultKind = Literal["ok", "dead", "stuck", "garbage", "intermittent", "delayed"]
+FaultKind = Literal[
+    "ok", "dead", "stuck", "garbage", "intermittent", "delayed", "bias", "drift", "slow"
+]
+NEVER_S = 1e9  # the onset of a fault not armed yet (its event has not happened)
 
 
 class _Dropped:
@@ -72,6 +83,20 @@ class FaultSpec(ParamsModel):
     delay_s: float = Field(
         0.5, ge=0.0, description="delayed: age of the value delivered (s) (est.)."
     )
+    offset: list[float] = Field(
+        default_factory=lambda: [0.0],
+        min_length=1,
+        description="bias: offset added to each number of a reading (one value for all, or "
+        "one per number: the IMU's 3 accel m/s^2 then 3 gyro rad/s).",
+    )
+    drift_rate: list[float] = Field(
+        default_factory=lambda: [0.0],
+        min_length=1,
+        description="drift: offset growth per second since the onset (same layout as offset).",
+    )
+    rate_hz: float = Field(
+        2.0, gt=0.0, le=1000.0, description="slow: most readings delivered per second."
+    )
 
     @model_validator(mode="after")
     def _check_window(self) -> FaultSpec:
@@ -85,6 +110,16 @@ class FaultSpec(ParamsModel):
         if self.kind == "ok" or t < self.start_s:
             return False
         return self.end_s is None or t < self.end_s
+
+    def arm(self, t: float, duration_s: float | None) -> None:
+        """Set the onset of an event-triggered fault now (t) and its end (None: permanent).
+
+        In place, so every injector holding this spec sees it (no validation: t >= 0 and a
+        positive duration are checked by the fault plan).
+        """
+        object.__setattr__(self, "start_s", float(t))
+        end = None if duration_s is None else float(t) + float(duration_s)
+        object.__setattr__(self, "end_s", end)
 
 
 class SensorFaults(ParamsModel):
@@ -116,6 +151,7 @@ class FaultInjector:
         self._stuck_value: object = DROPPED
         self._history: deque[tuple[float, object]] = deque()
         self._in_burst = False
+        self._t_slow: float | None = None  # when `slow` last let a reading through
         if self.spec.kind == "garbage" and garbage is None:
             raise ValueError("a garbage fault needs a garbage value generator")
 
@@ -146,6 +182,15 @@ class FaultInjector:
         if spec.kind == "delayed":
             t_old, old = self._history[0]
             return old if t_old <= t - spec.delay_s else DROPPED
+        if spec.kind == "bias":
+            return offset_numbers(value, spec.offset, 1.0)
+        if spec.kind == "drift":
+            return offset_numbers(value, spec.drift_rate, t - spec.start_s)
+        if spec.kind == "slow":
+            if self._t_slow is not None and t - self._t_slow < 1.0 / spec.rate_hz - 1e-9:
+                return DROPPED
+            self._t_slow = t
+            return value
         return value
 
     def _step_burst(self) -> bool:
@@ -156,3 +201,27 @@ class FaultInjector:
         u = self._rng.random()
         self._in_burst = u >= p_exit if self._in_burst else u < p_enter
         return self._in_burst
+
+
+def offset_numbers(value: object, offsets: list[float], scale: float) -> object:
+    """`value` (a number, or a tuple of numbers or of tuples of numbers) + offsets * scale.
+
+    One offset applies to every number; otherwise offsets[i] to the i-th number in reading
+    order. None (no echo) and other values pass unchanged; ints stay ints (ADC counts).
+    """
+    if value is None or value is DROPPED:
+        return value
+    index = 0
+
+    def shift(x: object) -> object:
+        nonlocal index
+        if isinstance(x, tuple):
+            return tuple(shift(v) for v in x)
+        if isinstance(x, bool) or not isinstance(x, int | float):
+            return x
+        k = offsets[0] if len(offsets) == 1 else offsets[min(index, len(offsets) - 1)]
+        index += 1
+        out = x + k * scale
+        return int(round(out)) if isinstance(x, int) else float(out)
+
+    return shift(value)

@@ -35,17 +35,20 @@ REPORT_KEYS = [
     "sim_time_s",
     "wall_time_s",
 ]
+OPTIONAL = ["flight", "faults_detected", "faults_injected", "safety"]  # appended at the end
 
 
 def test_report_dict_keeps_the_keys_in_order():
     names = [f.name for f in dataclasses.fields(MissionReport)]
-    assert names == [*REPORT_KEYS, "flight"]  # `flight` only with --flight mavlink
+    assert names == [*REPORT_KEYS, *OPTIONAL]  # `flight` only with --flight mavlink
     final = FinalTruth(0.41, True, 0.05, 3.2)
     values = {name: None for name in names} | {"truth_final": final}
     report = MissionReport(**values).to_dict()
-    assert list(report) == REPORT_KEYS
+    assert list(report) == [*REPORT_KEYS, "faults_detected", "safety"]
     with_flight = MissionReport(**values | {"flight": {"interface": "mavlink"}}).to_dict()
-    assert list(with_flight) == [*REPORT_KEYS, "flight"]
+    assert list(with_flight) == [*REPORT_KEYS, "flight", "faults_detected", "safety"]
+    planned = MissionReport(**values | {"faults_injected": []}).to_dict()
+    assert "faults_injected" in planned
     assert list(report["truth_final"]) == [
         "target_lift_m",
         "target_touching_robot",

@@ -80,6 +80,12 @@ class EstimatorParams(ParamsModel):
     imu_stuck_s: float = Field(
         0.5, gt=0, description="Identical IMU samples this long = stuck (MPU6050 noise, HW)."
     )
+    us_spacing_m: float = Field(
+        0.2,
+        gt=0,
+        description="Front-to-rear ultrasonic spacing (robot MJCF sites at x = +-0.1 m): with "
+        "the IMU dead or stuck, their range difference is the fallback pitch (roll unseen).",
+    )
 
 
 def _event_of(event: object) -> MissionEvent:
@@ -123,6 +129,8 @@ class MissionStateEstimator:
         self._t_imu: float | None = None
         self._imu_last: tuple | None = None
         self._imu_repeating = Dwell(self.p.imu_stuck_s)  # identical consecutive samples
+        self._proxy_tilted = Dwell(self.p.tilt.persistence_s)  # fallback pitch above threshold
+        self._tilt_threshold = thr
         self._t_now: float | None = None
         self.events: list[tuple[float, str]] = []
         self.attempt = 0
@@ -252,8 +260,29 @@ class MissionStateEstimator:
         if self.ground_contact:
             self.tracker.advance(t)
             self.detector.update(t, travel_m=self.tracker.travel_m)
-        if self.mission_started and self.tilt.unstable(t):
+        if self.mission_started and self._tilt_unstable(t):
             self._unstable_latched = True
+
+    def _tilt_unstable(self, t: float) -> bool:
+        """The tilt rule, or with the IMU dead / stuck its fallback: the pitch the ultrasonic
+        pair sees on the ground (both healthy, neither over the case)."""
+        if self.imu_health(t) == "ok":
+            return self.tilt.unstable(t)
+        pitch = self.fallback_pitch_rad(t)
+        return self._proxy_tilted.update(t, pitch is not None and pitch > self._tilt_threshold)
+
+    def fallback_pitch_rad(self, t: float) -> float | None:
+        """|pitch| from the front and rear ranges, or None when they cannot tell."""
+        sensors = self.detector.sensors
+        front, rear = sensors.get("front"), sensors.get("rear")
+        if not self.ground_contact or front is None or rear is None:
+            return None
+        if len(self.detector.healthy(t)) < 2 or front.on or rear.on:
+            return None
+        f, r = front.last_m, rear.last_m
+        if f is None or r is None:
+            return None
+        return abs(math.atan2(r - f, self.p.us_spacing_m))
 
     def load_state(self, t: float) -> LoadState:
         if self.fsr_usable(t):
@@ -266,7 +295,7 @@ class MissionStateEstimator:
         self._update(t)
         rel = self.tracker.relative(t)
         distance, heading = (self.p.unknown_distance_m, 0.0) if rel is None else rel
-        unstable_now = self.tilt.unstable(t)
+        unstable_now = self._tilt_unstable(t)
         if self.p.latch_unstable:
             unstable = self.mission_started and (self._unstable_latched or unstable_now)
         else:

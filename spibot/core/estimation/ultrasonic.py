@@ -261,6 +261,11 @@ class RangeSensorMonitor:
         self._t_last_use = t
 
     # -- output ------------------------------------------------------------------------------
+    @property
+    def last_m(self) -> float | None:
+        """The newest valid range (m), None before any."""
+        return self._last_value
+
     def health(self, t: float) -> RangeHealth:
         p = self.p
         if self._t_first is None:

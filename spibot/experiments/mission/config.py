@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import AwareDatetime, Field
+from pydantic import AwareDatetime, Field, model_validator
 
 from spibot.config import ParamsModel
 from spibot.core.selection import SelectionParams
@@ -14,6 +14,7 @@ from spibot.hardware.autopilot_config import AutopilotConfig
 from spibot.link.sik_channel import LinkParams
 from spibot.robot.runtime import RuntimeParams
 from spibot.sim.world import WorldParams
+from spibot.world.fault_plan import SENSOR_DEVICES, FaultEvent, check_plan
 
 
 class MissionLogParams(ParamsModel):
@@ -95,3 +96,22 @@ class MissionConfig(ParamsModel):
         default_factory=CameraPerceptionConfig,
         description="The simulated drone camera and its detector with perception 'camera'.",
     )
+    faults: list[FaultEvent] = Field(
+        default_factory=list,
+        description="Faults to inject: any device, any kind, at any time (docs/faults.md; "
+        "spibot.world.fault_plan). Empty: the mission runs as without this section.",
+    )
+
+    @model_validator(mode="after")
+    def _check_faults(self) -> MissionConfig:
+        check_plan(self.faults)
+        for i, event in enumerate(self.faults):
+            if event.device not in SENSOR_DEVICES:
+                continue
+            names = ("us_front", "us_rear") if event.device == "ultrasonics" else (event.device,)
+            for name in names:
+                if getattr(self.world.faults, name).kind != "ok":
+                    raise ValueError(
+                        f"faults.{i}: {name} already has a fault in world.faults.{name}"
+                    )
+        return self

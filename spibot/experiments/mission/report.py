@@ -7,7 +7,7 @@ fingerprints): `to_dict()` lists the fields in declaration order, so do not reor
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 from spibot.drone.mission_summary import MissionSummary
 from spibot.experiments.mission.judge import Verdict
@@ -55,12 +55,18 @@ class MissionReport:
     sim_time_s: float
     wall_time_s: float
     flight: dict | None = None  # `flight: mavlink` only (docs/autopilot.md); absent otherwise
+    # Faults either program found: {"t", "device", "kind", "by"}, in time order (docs/faults.md)
+    faults_detected: list[dict] = field(default_factory=list)
+    faults_injected: list[dict] | None = None  # the fault plan as armed; absent without one
+    safety: dict | None = None  # ground-truth safety rules (experiments.mission.safety)
 
     def to_dict(self) -> dict:
-        """The report.json dict (keys in field order; `flight` only when there is one)."""
+        """The report.json dict (keys in field order; `flight` and `faults_injected` only
+        when there is one)."""
         report = asdict(self)
-        if report["flight"] is None:
-            del report["flight"]
+        for key in ("flight", "faults_injected"):
+            if report[key] is None:
+                del report[key]
         return report
 
 
@@ -83,6 +89,13 @@ def _final_truth(verdict: Verdict, recorder: MissionRecorder) -> FinalTruth:
     )
 
 
+def faults_detected(rig: MissionRig) -> list[dict]:
+    """Both programs' detected faults, merged in time order (`by`: robot or drone)."""
+    found = [r.to_dict() | {"by": "robot"} for r in rig.robot.fault_watch.detected]
+    found += [r.to_dict() | {"by": "drone"} for r in rig.drone.fault_watch.detected]
+    return sorted(found, key=lambda r: (r["t"], r["by"], r["device"]))
+
+
 def build_report(
     *,
     spec: EpisodeSpec,
@@ -93,6 +106,7 @@ def build_report(
     drone: MissionSummary,
     t_end: float,
     wall_time_s: float,
+    safety: dict | None = None,
 ) -> MissionReport:
     """Everything the mission recorded and the judge decided, rounded for report.json."""
     world = rig.world
@@ -126,4 +140,7 @@ def build_report(
         sim_time_s=round(t_end, 3),
         wall_time_s=wall_time_s,
         flight=rig.flight_stats(),
+        faults_detected=faults_detected(rig),
+        faults_injected=None if rig.faults is None else rig.faults.injected(),
+        safety=safety,
     )

@@ -15,6 +15,7 @@ import numpy as np
 from spibot.core.planners import make_planner
 from spibot.drone.mission_manager import MissionManager
 from spibot.experiments.mission.config import MissionConfig
+from spibot.experiments.mission.faults import MissionFaults
 from spibot.experiments.mission.flight_bridge import MavlinkBridge, open_bridge
 from spibot.experiments.mission.link_report import link_block
 from spibot.experiments.mission.perception import NEEDED_PHASES, MissionPerception
@@ -55,6 +56,7 @@ class MissionRig:
     drone: MissionManager
     bridge: MavlinkBridge | None = None  # `flight: mavlink`: MAVLink between drone and world
     perception: MissionPerception | None = None  # the manager's detector (model or camera)
+    faults: MissionFaults | None = None  # the fault plan, armed as its events happen
 
     def advance(self) -> RigTick:
         """Physics one control tick, then the radio, the robot and the drone, in that order.
@@ -69,6 +71,8 @@ class MissionRig:
         if self.bridge is not None:
             self.bridge.step(t)  # the autopilot link: targets in, telemetry out
         phase = self.drone.step(t)
+        if self.faults is not None:
+            self.faults.after_tick(t, self)
         return RigTick(t, record, phase)
 
     def links(self) -> tuple[tuple[str, LinkEndpoint], ...]:
@@ -108,8 +112,11 @@ def build_rig(
     `key`: the signing key both ends share (default: one drawn from the link seed);
     `intruder`: raw frames a third radio injects into the channel (spibot.link.intruder).
     """
-    world = SimWorld(spec, config.world)
+    faults = MissionFaults(config.faults) if config.faults else None
+    world = SimWorld(spec, config.world if faults is None else faults.world_params(config.world))
     channel = SikChannel(config.link, spec.seeds.link)
+    if faults is not None:
+        faults.attach(world, channel)
     if intruder is not None:
         schedule_intruder(channel, intruder)  # consumes no random draw of the channel
     if key is None:
@@ -136,10 +143,13 @@ def build_rig(
     landing = spec.landings[0]
     bridge = open_bridge(world, config.autopilot) if config.flight == "mavlink" else None
     perception = MissionPerception(world, config.perception, config.camera)
+    detector = perception.detector
+    if faults is not None:
+        detector = faults.wrap_detector(detector, world)
     drone = MissionManager(
         world.winch,
         world.flight if bridge is None else bridge.flight,
-        perception.detector,
+        detector,
         drone_link,
         (landing.x, landing.y),
         config.drone,
@@ -149,4 +159,6 @@ def build_rig(
         mission_id=codec.new_mission_id(np.random.default_rng([spec.seeds.link, 0x1D])),
     )
     perception.needed = lambda: drone.phase in NEEDED_PHASES
-    return MissionRig(world, channel, robot_link, drone_link, robot, drone, bridge, perception)
+    return MissionRig(
+        world, channel, robot_link, drone_link, robot, drone, bridge, perception, faults
+    )

@@ -15,6 +15,7 @@ from spibot.experiments.mission.mission_log import MissionLog
 from spibot.experiments.mission.recorder import MissionRecorder
 from spibot.experiments.mission.report import MissionReport, build_report
 from spibot.experiments.mission.rig import MissionRig, build_rig
+from spibot.experiments.mission.safety import SafetyMonitor
 from spibot.link.intruder import IntruderFrame
 from spibot.link.keys import LinkKey
 from spibot.logs.mcap_log import McapLog
@@ -39,6 +40,7 @@ def _fly(
     hooks: MissionHooks,
     max_sim_time_s: float,
     view: LiveView | None = None,
+    safety: SafetyMonitor | None = None,
 ) -> tuple[float, str | None]:
     """Tick the rig until the drone is done or time is up: (end time, divergence or None)."""
     t = 0.0
@@ -53,6 +55,8 @@ def _fly(
         truth = recorder.sample(t, tick.record, rig.world)
         log.tick(rig, tick, truth)
         hooks.after_tick(t, label, rig.world, tick.record)
+        if safety is not None:
+            safety.after_tick(t, rig.world)  # reads the truth only
         if view is not None:
             view.after_tick(t)  # pacing and the viewer: reads and sleeps only
         if rig.drone.done:
@@ -121,7 +125,8 @@ def run_mission(
         on_log(log.mcap)
     try:
         log.mission_start(spec, planner)
-        t_end, diverged = _fly(rig, recorder, log, hooks, cfg.max_sim_time_s, view)
+        safety = SafetyMonitor(rig.world.winch.stall_tension_n)
+        t_end, diverged = _fly(rig, recorder, log, hooks, cfg.max_sim_time_s, view, safety)
         rig.close()  # the mission's link is over: save the signing state now
         summary = rig.drone.summary()  # nothing changes it while the judge watches
         verdict = judge.judge(rig.world, summary.outcome, diverged)
@@ -134,6 +139,11 @@ def run_mission(
             drone=summary,
             t_end=t_end,
             wall_time_s=round(time.perf_counter() - wall0, 3),
+            safety=safety.verdict(
+                verdict.success,
+                bool(rig.drone.claimed_success),
+                rig.drone.done or diverged is not None,
+            ),
         )
         log.mission_end(t_end, verdict.success, report.claimed_success)
         return MissionResult(report=report.to_dict(), world=rig.world, mission_report=report)
