@@ -23,6 +23,7 @@ from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.dwell import Dwell
+from spibot.core.fault_report import FaultReport
 
 
 class DroneFaultParams(ParamsModel):
@@ -69,31 +70,15 @@ class DroneFaultParams(ParamsModel):
 
 
 @dataclass
-class DroneFaultReport:
-    """One detected fault: when, which device, what kind."""
-
-    t: float
-    device: str
-    kind: str
-
-    def to_dict(self) -> dict:
-        return {"t": round(self.t, 3), "device": self.device, "kind": self.kind}
-
-    @property
-    def text(self) -> str:
-        return f"fault {self.device} {self.kind}"
-
-
-@dataclass
 class DroneFaultWatch:
     """The checks of the module docstring; `note` records a fault found elsewhere."""
 
     p: DroneFaultParams = field(default_factory=DroneFaultParams)
-    detected: list[DroneFaultReport] = field(default_factory=list)
+    detected: list[FaultReport] = field(default_factory=list)
     _seen: set[tuple[str, str]] = field(default_factory=set)
     _loads: list[tuple[float, float]] = field(default_factory=list)
     _t_detection: float | None = None
-    _new: list[DroneFaultReport] = field(default_factory=list)
+    _new: list[FaultReport] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self._stalled = Dwell(self.p.stall_s)
@@ -107,12 +92,12 @@ class DroneFaultWatch:
         if (device, kind) in self._seen:
             return False
         self._seen.add((device, kind))
-        report = DroneFaultReport(t, device, kind)
+        report = FaultReport(t, device, kind)
         self.detected.append(report)
         self._new.append(report)
         return True
 
-    def drain(self) -> list[DroneFaultReport]:
+    def drain(self) -> list[FaultReport]:
         """Faults found since the last call (to send as STATUSTEXT)."""
         new, self._new = self._new, []
         return new

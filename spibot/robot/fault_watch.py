@@ -18,6 +18,7 @@ from spibot.config import ParamsModel
 from spibot.core.estimation.estimator import MissionStateEstimator
 from spibot.core.estimation.tether_load import ForceHealth
 from spibot.core.estimation.ultrasonic import RangeHealth
+from spibot.core.fault_report import FaultReport
 from spibot.core.leg_geometry import LEG_NAMES
 
 
@@ -58,22 +59,6 @@ class FaultWatchParams(ParamsModel):
         "faulty: a rear sensor over a hummock's edge gave no echo for seconds in a healthy "
         "uneven_landing mission (1 s reported two false faults in 6 fingerprint missions).",
     )
-
-
-@dataclass
-class FaultReport:
-    """One detected fault: when, which device, what kind."""
-
-    t: float
-    device: str
-    kind: str
-
-    def to_dict(self) -> dict:
-        return {"t": round(self.t, 3), "device": self.device, "kind": self.kind}
-
-    @property
-    def text(self) -> str:
-        return f"fault {self.device} {self.kind}"
 
 
 @dataclass
