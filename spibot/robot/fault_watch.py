@@ -112,16 +112,15 @@ class RobotFaultWatch:
             self._note(t, "imu", imu, new)
         # Standing, with the other sensor seeing the ground: a hanging robot's "no echo" may be
         # out of range, and a body pressed on a hummock blinds both (uneven_landing).
-        sensors = estimator.detector.sensors
-        healthy = {name: s.health(t) == RangeHealth.OK for name, s in sensors.items()}
-        for name, sensor in sensors.items():
-            others_ok = any(ok for other, ok in healthy.items() if other != name)
-            health = sensor.health(t)
+        health_of = {name: s.health(t) for name, s in estimator.detector.sensors.items()}
+        # Legs closed on the case: the case under a sensor is closer than it can range;
+        # tilted, a sensor looks past the ground (a robot tipped on an uneven landing).
+        level = estimator.tilt.tilt_rad < self.p.range_max_tilt_rad
+        judge = estimator.ground_contact and legs_open and level
+        for name, health in health_of.items():
+            others_ok = any(h == RangeHealth.OK for other, h in health_of.items() if other != name)
             bad = health in (RangeHealth.DEAD, RangeHealth.STUCK, RangeHealth.IMPLAUSIBLE)
-            # Legs closed on the case: the case under a sensor is closer than it can range;
-            # tilted, a sensor looks past the ground (a robot tipped on an uneven landing).
-            level = estimator.tilt.tilt_rad < self.p.range_max_tilt_rad
-            if not (estimator.ground_contact and legs_open and level and others_ok and bad):
+            if not (judge and others_ok and bad):
                 self._t_range_bad.pop(name, None)
                 continue
             since = self._t_range_bad.setdefault(name, t)

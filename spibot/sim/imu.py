@@ -17,7 +17,7 @@ from pydantic import Field
 from spibot.config import ParamsModel
 from spibot.core.constants import STANDARD_GRAVITY_MPS2
 from spibot.devices import ImuReading
-from spibot.sim.block_filter import BlockFilter, first_order
+from spibot.sim.block_filter import LowPassBlock
 from spibot.sim.sensor_support import find_id, next_slot, pick_fault
 from spibot.world.faults import DROPPED, FaultInjector, FaultSpec, SensorFaults
 
@@ -123,7 +123,7 @@ class SimImu:
         self._period = 1.0 / p.rate_hz
         self._next_sample = 0.0
         self._out: ImuReading | None = None
-        self._block: BlockFilter | None = None
+        self._block: LowPassBlock | None = None
 
     def _garbage(self, rng: np.random.Generator) -> tuple[tuple[float, ...], tuple[float, ...]]:
         values = (rng.integers(-32768, 32768, 6) * self._lsb).tolist()
@@ -137,8 +137,7 @@ class SimImu:
         elif self._last_t is not None and t > self._last_t:
             dt = t - self._last_t
             if dt != self._alpha_dt:  # the DLPF's exact step, cached for the fixed timestep
-                self._alpha_dt = dt
-                self._alpha = 1.0 - math.exp(-2.0 * math.pi * self.params.dlpf_hz * dt)
+                self._alpha_dt, self._alpha = dt, self._dlpf_alpha(dt)
             self._state += self._alpha * (raw - self._state)
         self._last_t = t
         if t + 1e-9 >= self._next_sample:
@@ -151,16 +150,18 @@ class SimImu:
         if self._state is None:
             self._state = raw[0].copy()  # as update's first call: start settled
         if self._block is None or self._block.n != len(times):
-            dt = self.model.opt.timestep
-            alpha = 1.0 - math.exp(-2.0 * math.pi * self.params.dlpf_hz * dt)
-            self._block = first_order(alpha, len(times))
-        states = self._block.run(self._state[None, :], raw)[:, 0, :]
+            self._block = LowPassBlock(self._dlpf_alpha(self.model.opt.timestep), len(times))
+        states = self._block.run(self._state, raw)
         self._state = states[-1].copy()
         self._last_t = float(times[-1])
         for k in np.flatnonzero(times + 1e-9 >= self._next_sample):
             t = float(times[k])
             if t + 1e-9 >= self._next_sample:  # samples come at 100 Hz: one or two per tick
                 self._sample(t, states[k])
+
+    def _dlpf_alpha(self, dt: float) -> float:
+        """The DLPF's exact step gain over dt (first-order, bandwidth dlpf_hz)."""
+        return 1.0 - math.exp(-2.0 * math.pi * self.params.dlpf_hz * dt)
 
     def _sample(self, t: float, state: np.ndarray) -> None:
         self._next_sample = next_slot(t, 0.0, self._period)

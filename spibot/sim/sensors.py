@@ -2,11 +2,12 @@
 
 Each adapter implements its protocol from `spibot/devices.py` (`read()` -> newest reading or
 None) and has `update(t)`, the effect of one physics step at sim time t. The world does not
-call it after every step (that was ~1/4 of the simulation's cost): it records `data.sensordata`
-after each physics step of a tick and hands the block to `advance` at the tick's end (the IMU's
-DLPF and the FSR mount filter run over it, samples at their own rates: `sim.block_filter`),
-and calls the ultrasonics only at the steps where one has something to do
-(`next_event_s`: a ping, whose ray casts need that step's state, or an echo completing). Everything is found by name (sites `us_front`,
+call it after every step (~30 us per physics step from Python: 15 % of a grass mission,
+per-call timers): it records `data.sensordata` after each physics step of a tick and hands the block
+to `advance` at the tick's end (the IMU's DLPF as one matrix product, `sim.block_filter`; the
+FSR mount filter as a float loop; samples at their own rates), and calls the ultrasonics only
+at the steps where one has something to do (`next_event_s`: a ping, whose ray casts need that
+step's state, or an echo completing). Everything is found by name (sites `us_front`,
 `us_rear`, `imu`; sensors `imu_acc`, `imu_gyro`, `tether_force`), so the adapters work on any
 model that follows docs/architecture.md.
 """

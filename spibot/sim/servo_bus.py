@@ -63,6 +63,7 @@ class SimServoBus:
         self._lo = (0 - p.centre_units) * p.unit_rad
         self._hi = (p.max_units - p.centre_units) * p.unit_rad
         self._faults: list[ArmedFault] = []
+        self._battery: BatteryModel | None = None  # with a fault plan (set_faults)
         self.reset()
 
     # --- ServoBus protocol -------------------------------------------------------------------
@@ -157,7 +158,7 @@ class SimServoBus:
                 torque[joints] *= event.level
             elif event.kind == "slow":
                 speed[joints] *= event.level
-            else:
+            elif event.kind == "stalled":
                 stalled[joints] = True
         scale = self._battery_scale(t)
         torque *= scale
@@ -175,6 +176,7 @@ class SimServoBus:
         sag = [f for f in self._faults if f.event.device == "battery" and f.active(t)]
         if not sag:
             return 1.0
+        assert self._battery is not None  # set_faults made it
         load = float(np.abs(self.data.actuator_force[self._act]).sum())
         return self._battery.update(load, sag[0].event.level)
 
@@ -192,8 +194,7 @@ class SimServoBus:
     @property
     def battery_voltage_v(self) -> float | None:
         """The pack voltage under the servos' load (None without a battery fault model)."""
-        battery = getattr(self, "_battery", None)
-        return None if battery is None else battery.voltage_v
+        return None if self._battery is None else self._battery.voltage_v
 
     def reset(self, positions_rad: np.ndarray | None = None) -> None:
         """Hold the given positions (default: the joints' current angles) with no move pending."""

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from spibot.sim.block_filter import BlockFilter, first_order
+from spibot.sim.block_filter import LowPassBlock
 from spibot.sim.sensors import make_robot_sensors
 from spibot.sim.world import SimWorld
 from spibot.world.scenarios import sample_episode
@@ -16,7 +16,7 @@ def test_first_order_block_equals_the_recurrence():
     rng = np.random.default_rng(1)
     x = rng.normal(size=(10, 6))
     state = rng.normal(size=6)
-    block = first_order(0.4, 10).run(state[None, :].copy(), x)[:, 0, :]
+    block = LowPassBlock(0.4, 10).run(state.copy(), x)
     s = state.copy()
     for k in range(10):
         s += 0.4 * (x[k] - s)
@@ -24,8 +24,10 @@ def test_first_order_block_equals_the_recurrence():
 
 
 def test_bad_shapes_are_refused():
-    with pytest.raises(ValueError, match="m x m"):
-        BlockFilter(np.eye(2), np.ones(3), 4)
+    with pytest.raises(ValueError, match="alpha"):
+        LowPassBlock(1.5, 4)
+    with pytest.raises(ValueError, match="n >= 1"):
+        LowPassBlock(0.5, 0)
 
 
 def _reference_loop(world: SimWorld, stepped):
