@@ -16,6 +16,7 @@ class RetryReason(StrEnum):
     TARGET_LOST = "target_lost"
     TIMEOUT = "timeout"
     DEVICE_FAULT = "device_fault"  # a robot device the mission needs failed (servo bus)
+    TARGET_DROPPED = "target_dropped"  # lifted: the ultrasonics lost the held case
 
 
 # --- drone -> robot -------------------------------------------------------------------------

@@ -13,6 +13,8 @@ GROUND --GraspConfirmed--> LIFT --verified--> STOW -> SUCCEEDED
 GROUND --RetryRequest / link given up / ground timeout--> RETRACT [-> LINK_WAIT] -> REPOSITION
 -> LOWER
 LIFT --load says robot alone--> RETRACT ...;  STOW --target dropped--> RETRACT ...
+LIFT / STOW --RetryRequest target_dropped (the robot's ultrasonics)--> RETRACT ...
+STOW: at the stop, success only after `stow_confirm_s` without the robot reporting a drop
 any --attempts or time used up / fault--> ABORT_STOW -> FAILED
 
 Commands are scoped: StartMission / AbortMission carry (mission_id, attempt); a RetryRequest or
@@ -693,8 +695,24 @@ class MissionManager:
         self._flush_outbox(t)
         self._enter(t, Phase.RETRACT, reason)
 
+    def _robot_says_dropped(self, t: float) -> bool:
+        """The robot's ultrasonics lost the held case (RetryRequest target_dropped): retract.
+
+        The tether load tells a dropped case only away from the stop; the robot's own
+        sensors also see the last centimetres, where the cradle squeezes the reading.
+        """
+        for msg in self._inbox:
+            if isinstance(msg, RetryRequest) and msg.reason is RetryReason.TARGET_DROPPED:
+                self.claimed_success = False
+                self._retract(t, "target_dropped:robot")
+                return True
+            log.warning("t=%.2f ignored %r while lifting", t, msg)
+        return False
+
     def _on_lift(self, t: float) -> None:
         assert self._touchdown_m is not None and self.load.levels is not None
+        if self._robot_says_dropped(t):
+            return
         if not self._lift.over_the_grasp(t):
             self._command(0.0)
             return
@@ -717,12 +735,18 @@ class MissionManager:
 
     def _on_stow(self, t: float) -> None:
         assert self._stow_m is not None
+        if self._robot_says_dropped(t):
+            return
         target_gone = self.load.state is not LoadState.HANGING_WITH_TARGET
         if self._timers.robot_alone_while_stowing.update(t, target_gone):
             self.claimed_success = False
             self._retract(t, "target_dropped")
             return
-        if self._go_to_length(self._stow_m, self.p.lift_speed_mps):
+        stowed = self._go_to_length(self._stow_m, self.p.lift_speed_mps)
+        # Latched from the first arrival (the line is held there within tolerance): the
+        # robot has stow_confirm_s to report a case knocked out against the cradle.
+        arrived = stowed or self._timers.at_stop.since is not None
+        if self._timers.at_stop.update(t, arrived):
             self._finish(t, Outcome.SUCCESS, "robot and target stowed")
 
     def _on_retract(self, t: float) -> None:

@@ -236,6 +236,13 @@ class DroneMissionParams(ParamsModel):
         gt=0.0,
         description="Load back at robot-alone this long while stowing = target dropped (est.).",
     )
+    stow_confirm_s: float = Field(
+        2.0,
+        ge=0.0,
+        description="At the stop, wait this long for the robot to report the case knocked out "
+        "against the cradle (RetryRequest target_dropped) before claiming the retrieval: "
+        "its watch needs 1 s + the link's latency (est.).",
+    )
     retract_clearance_m: float = Field(
         1.0, gt=0.0, description="Reel the robot this far above the surface to retry (est.)."
     )

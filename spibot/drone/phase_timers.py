@@ -21,6 +21,8 @@ class PhaseTimers:
         self.taut_on_ground = Dwell(p.touchdown_dwell_s)
         # STOW: the load back at robot-alone this long = the case dropped.
         self.robot_alone_while_stowing = Dwell(p.drop_dwell_s)
+        # STOW: at the stop this long without a drop reported = stowed with the case.
+        self.at_stop = Dwell(p.stow_confirm_s)
         # RETRACT: at the retract length, the robot hangs alone / with the case this long.
         self.robot_alone_after_retract = Dwell(p.touchdown_dwell_s)
         self.target_aboard_after_retract = Dwell(p.touchdown_dwell_s)
@@ -33,6 +35,7 @@ class PhaseTimers:
             self.slack_for_touchdown,
             self.taut_on_ground,
             self.robot_alone_while_stowing,
+            self.at_stop,
             self.robot_alone_after_retract,
             self.target_aboard_after_retract,
             self.at_retract_length,

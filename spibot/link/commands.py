@@ -57,6 +57,7 @@ RETRY_REASON_CODES: dict[RetryReason, int] = {
     RetryReason.TARGET_LOST: 3,
     RetryReason.TIMEOUT: 4,
     RetryReason.DEVICE_FAULT: 5,
+    RetryReason.TARGET_DROPPED: 6,
 }
 # AbortMission.reason is a free string; the wire carries the code of its category (the text
 # before ":", e.g. "grasp_not_verified:1.2N" -> grasp_not_verified). Unknown ones go as OTHER.

@@ -9,6 +9,8 @@ Mission modes around the paper's per-tick selection:
 - ground: StartMission received; every tick a_t = argmax g_i alpha_i(S_t) chooses the action;
 - retrieving: GraspConfirmed sent; the legs keep squeezing whatever the planner says, because
   the ground phase is over (the paper's "Retrieving", Fig. 4-F, is the drone's action);
+  its ultrasonics watch the case under the body, and a case gone is reported (RetryRequest
+  target_dropped; spibot.robot.case_watch) while the legs go on squeezing;
 - retry_wait: RetryRequest sent; folded until the drone starts the next attempt.
 s_u is "a retry is needed": the IMU tilt rule OR a failed grasp (paper: "If an unstable state is
 detected or the robot fails to grasp the target, the retrying action initiates"). The
@@ -70,6 +72,7 @@ from spibot.robot.behaviours import (
     BehaviourParams,
     Behaviours,
 )
+from spibot.robot.case_watch import CaseWatch, CaseWatchParams
 from spibot.robot.command_scope import CommandScope, StartVerdict
 from spibot.robot.devices import RobotDevices
 from spibot.robot.fault_watch import FaultWatchParams, RobotFaultWatch
@@ -131,6 +134,7 @@ class RuntimeParams(ParamsModel):
     behaviours: BehaviourParams = Field(default_factory=BehaviourParams)
     estimator: EstimatorParams = Field(default_factory=EstimatorParams)
     faults: FaultWatchParams = Field(default_factory=FaultWatchParams)
+    case_watch: CaseWatchParams = Field(default_factory=CaseWatchParams)
 
     @model_validator(mode="after")
     def _one_tick(self) -> RuntimeParams:
@@ -195,6 +199,7 @@ class RobotRuntime:
         self.t_start = 0.0
         self.last_action = Action.IDLE
         self.fault_watch = RobotFaultWatch(self.p.faults)
+        self.case_watch = CaseWatch(self.p.case_watch)
         # Only a bus that answers all 12 servos per call is polled for the watch (the
         # simulation's); the real PolledServoBus sweeps one servo a tick and has its health().
         self._poll_servos = bool(getattr(devices.servos, "full_sweep_reads", False))
@@ -236,6 +241,7 @@ class RobotRuntime:
             r = sensor.read()
             if r is not None:
                 self.estimator.on_range(r)
+                self.case_watch.on_range(r)
                 readings["ranges"].append([r.sensor, r.t, r.distance_m])
         f = self.devices.force.read()
         if f is not None:
@@ -284,6 +290,7 @@ class RobotRuntime:
             return  # a repeat of the start we act on, or an old one
         self.scope.adopt(msg)
         self.t_start = t
+        self.case_watch.stop()
         self.mode = Mode.GROUND
         self._retry_sent = False
         self._last_report = None
@@ -432,6 +439,7 @@ class RobotRuntime:
             log.warning("t=%.2f lifted with the legs closed: keep the grasp", t)
             self.mode = Mode.RETRIEVING
         if self.mode == Mode.RETRIEVING:
+            self._watch_case(t, sent)
             return self.behaviours.hold_grasp()
         if self.mode == Mode.GROUND and self.link_failsafe:
             last = self._last_joints
@@ -444,6 +452,19 @@ class RobotRuntime:
             return command
         return self.behaviours.step(Action.IDLE, state, t, None)
 
+    def _watch_case(self, t: float, sent: list[str]) -> None:
+        """Lifted after a confirmed grasp: tell the drone once if the case is no longer held.
+
+        The legs keep squeezing either way (a wrong verdict must not drop a held case); the
+        drone decides (spibot.robot.case_watch).
+        """
+        if not self.case_watch.lost(t):
+            return
+        self.case_watch.stop()
+        mission_id, attempt = self.scope.scope
+        log.warning("t=%.2f the held case is gone from under the body", t)
+        self._send_report(RetryRequest(RetryReason.TARGET_DROPPED, mission_id, attempt), t, sent)
+
     def _after_behaviour(self, action: Action, t: float, sent: list[str]) -> None:
         grasp = self.behaviours.grasp
         mission_id, attempt = self.scope.scope
@@ -454,6 +475,7 @@ class RobotRuntime:
                 self._send_report(GraspConfirmed(mission_id, attempt), t, sent)
                 self.estimator.on_event(MissionEvent.GRASP_CONFIRMED, t)
                 self.mode = Mode.RETRIEVING
+                self.case_watch.start(t)
             elif grasp.phase == "failed":
                 if grasp.unjudged and not self.estimator.grasp_failed:
                     self.link.send_text("grasp not judged: no servo position reads", t)

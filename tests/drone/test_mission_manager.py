@@ -803,3 +803,56 @@ def test_a_long_takeover_gives_the_mission_up_and_reels_in():
     aborts = link.of_type(AbortMission)
     assert aborts and aborts[0][1].reason == "flight_control_lost"
     assert world.paid_out < 0.05  # reeled back in while someone else flies
+
+
+# --- the robot's word on a case knocked out at the stop ---------------------------------------
+
+
+def _drop_at_the_stop(attempt: int = 1):
+    """An on_tick hook: on attempt `attempt`, at the stop, the case falls and the robot says so."""
+    state = {"done": False}
+
+    def hook(t, world, mgr):
+        at_stop = mgr.phase.value == "stow" and world.paid_out < 0.02
+        if at_stop and mgr.attempt == attempt and not state["done"]:
+            world.holding_target = False
+            mgr.link._queue.append(RetryRequest(RetryReason.TARGET_DROPPED, MISSION_ID, attempt))
+            state["done"] = True
+            state["t"] = t
+
+    return hook, state
+
+
+def test_success_is_claimed_only_after_the_confirmation_wait_at_the_stop():
+    arrivals = []
+
+    def watch(t, world, mgr):
+        if mgr.phase.value == "stow" and world.paid_out < 0.02 and not arrivals:
+            arrivals.append(t)
+
+    mgr, world, _, _ = run([Attempt("grasp", 8.0)], on_tick=watch)
+    s = mgr.summary()
+    assert s.outcome is Outcome.SUCCESS
+    succeeded = next(tr["t"] for tr in s.transitions if tr["to"] == "succeeded")
+    assert succeeded - arrivals[0] >= DroneMissionParams().stow_confirm_s - 0.05
+
+
+def test_a_case_the_robot_lost_at_the_stop_is_not_claimed_and_the_drone_tries_again():
+    hook, dropped = _drop_at_the_stop(attempt=1)
+    mgr, world, link, _ = run([Attempt("grasp", 8.0), Attempt("grasp", 8.0)], on_tick=hook)
+    s = mgr.summary()
+    assert dropped["done"]
+    assert s.retry_reasons[0] == "target_dropped:robot"
+    t_retract = next(tr["t"] for tr in s.transitions if tr["reason"] == "target_dropped:robot")
+    assert t_retract - dropped["t"] < 0.1  # acted on at once, not at the end of the wait
+    # the second attempt grasps, and that one is claimed (truth: held and stowed)
+    assert s.outcome is Outcome.SUCCESS and s.attempts == 2 and s.claimed_success
+    assert world.holding_target and world.paid_out < 0.02
+
+
+def test_a_lost_case_on_the_last_attempt_ends_unclaimed():
+    hook, _ = _drop_at_the_stop(attempt=1)
+    params = DroneMissionParams(max_attempts=1)
+    mgr, _, _, _ = run([Attempt("grasp", 8.0)], params=params, on_tick=hook)
+    s = mgr.summary()
+    assert s.outcome is Outcome.GAVE_UP_ATTEMPTS and s.claimed_success is False
