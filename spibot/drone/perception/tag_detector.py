@@ -12,6 +12,7 @@ errors than `max_hamming`, a margin under `min_decision_margin` or an unknown id
 from __future__ import annotations
 
 import math
+import weakref
 
 import cv2
 import numpy as np
@@ -23,6 +24,28 @@ from spibot.drone.perception.camera_model import CameraIntrinsics
 from spibot.drone.perception.tags import TagDetection, TagLayout
 
 Roi = tuple[int, int, int, int]  # x0, y0, x1, y1 (pixels, x1 and y1 exclusive)
+
+
+def _release(detector: pupil_apriltags.Detector) -> None:
+    """Free the library's detector, then its tag families (the order its own C demo uses).
+
+    pupil_apriltags' `__del__` frees the families first, and destroying the detector then
+    reads them: a use-after-free that segfaulted a test worker at garbage collection here
+    (pupil-labs/apriltags#46; the same bug fixed in duckietown/lib-dt-apriltags#33). With the
+    pointer cleared, its `__del__` does nothing.
+    """
+    pointer = detector.tag_detector_ptr
+    if pointer is None:
+        return
+    detector.tag_detector_ptr = None
+    lib = detector.libc
+    lib.apriltag_detector_destroy.restype = None
+    lib.apriltag_detector_destroy(pointer)
+    for family, handle in detector.tag_families.items():
+        destroy = getattr(lib, f"{family}_destroy")
+        destroy.restype = None
+        destroy(handle)
+    detector.tag_families = {}
 
 
 class TagDetectorConfig(ParamsModel):
@@ -75,6 +98,7 @@ class TagDetector:
             refine_edges=int(config.refine_edges),
             decode_sharpening=config.decode_sharpening,
         )
+        weakref.finalize(self, _release, self._detector)
 
     def detect(self, image: np.ndarray, roi: Roi | None = None) -> list[TagDetection]:
         """Known tags in `image` (grey uint8), searched inside `roi` (default: everywhere)."""
