@@ -706,7 +706,8 @@ class MissionManager:
                 self.claimed_success = False
                 self._retract(t, "target_dropped:robot")
                 return True
-            log.warning("t=%.2f ignored %r while lifting", t, msg)
+            if isinstance(msg, RetryRequest):  # a GraspConfirmed here is the one that lifted
+                log.warning("t=%.2f ignored %r while lifting", t, msg)
         return False
 
     def _on_lift(self, t: float) -> None:
