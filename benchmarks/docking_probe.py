@@ -30,9 +30,21 @@ def probe_one(job: tuple[str, int]) -> dict:
 
     scenario, seed = job
     rows: list[tuple[float, float, float, float, bool, float]] = []
+    liftoff: list[float] = []  # robot's horizontal offset from the drone as the case leaves
+
+    def note_liftoff(truth) -> None:
+        if liftoff or not truth.target_touching_robot or truth.target_lift_m < 0.05:
+            return
+        drone = truth.drone_xyz
+        liftoff.append(
+            float(
+                ((truth.robot_xy[0] - drone[0]) ** 2 + (truth.robot_xy[1] - drone[1]) ** 2) ** 0.5
+            )
+        )
 
     def on_step(world, _record) -> None:
         truth = world.truth()
+        note_liftoff(truth)
         rows.append(
             (
                 truth.t,
@@ -57,11 +69,14 @@ def probe_one(job: tuple[str, int]) -> dict:
         "claimed_success": report["claimed_success"],
         "false_claim": bool(report["claimed_success"] and not report["success"]),
         "failure_reason": report["failure_reason"],
+        "ground_time_s": report["ground_time_s"],
+        "mission_time_s": report["mission_time_s"],
         "retry_reasons": report["drone"]["retry_reasons"],
         "lost_at_paid_m": lost_at_paid,
         "docking_max_tilt_deg": round(max((r[2] for r in docking), default=0.0) * 57.2958, 1),
         "docking_max_tension_n": round(max((r[3] for r in docking), default=0.0), 1),
         "docking_s": round(len(docking) * 0.02, 2),
+        "liftoff_offset_m": round(liftoff[0], 3) if liftoff else None,
     }
 
 
@@ -90,6 +105,9 @@ def main() -> None:
         if claimed
         else None,
         "docking_s_median": statistics.median(r["docking_s"] for r in claimed) if claimed else None,
+        "liftoff_offset_m_median": statistics.median(
+            r["liftoff_offset_m"] for r in results if r["liftoff_offset_m"] is not None
+        ),
     }
     for r in results:
         flag = "FALSE CLAIM" if r["false_claim"] else ("ok" if r["success"] else "failed")
