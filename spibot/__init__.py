@@ -7,3 +7,17 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
+
+
+def _register_gymnasium_envs() -> None:
+    # `spibot/Retrieve-v0` (spibot.learning). Gymnasium ships with the simulation extras only:
+    # the lean robot/drone installs have none, and lose nothing.
+    try:
+        from spibot.learning import register_envs
+
+        register_envs()
+    except ImportError:
+        pass
+
+
+_register_gymnasium_envs()

@@ -129,6 +129,9 @@ class Behaviours:
         self.grasp_attempts = 0  # closing strokes since the last landing
         self._last_action: Action | None = None
         self._held_heading_joints: np.ndarray | None = None
+        # A learning interface's walk command (spibot.learning, Box actions): while set,
+        # `approaching` walks at exactly this (v m/s, omega rad/s), clipped by the gait.
+        self.walk_override: tuple[float, float] | None = None
 
     # -- helpers ---------------------------------------------------------------------------
     def posture(self, name: Posture) -> np.ndarray:
@@ -170,6 +173,8 @@ class Behaviours:
             omega = self._turn_command(state.heading_error_rad)
             omega = math.copysign(max(abs(omega), self.p.min_turn_rate_radps), omega)
             return self._walk(0.0, omega)
+        if action == Action.APPROACHING and self.walk_override is not None:
+            return self._walk(*self.walk_override)
         if action == Action.APPROACHING:
             return self._walk(
                 self._approach_speed(state), self._turn_command(state.heading_error_rad)
