@@ -490,6 +490,57 @@ def campaign(
 
 
 @app.command()
+def tune(
+    suite: Annotated[str, typer.Option(help="paper | hard | smoke | path/to/suite.yaml")] = "paper",
+    n: Annotated[
+        int, _number("--n", "Training missions per candidate (same seeds for all).", 1, 10000)
+    ] = 20,
+    budget: Annotated[
+        int, _number("--budget", "Candidates to try (CMA-ES asks them in generations).", 1, 10000)
+    ] = 24,
+    planner: Annotated[str, typer.Option(help="affordance | fsm | bt")] = "affordance",
+    workers: Annotated[int, _number("--workers", "Parallel mission processes.", 1, 1024)] = 1,
+    seed: Annotated[int, _number("--seed", "The optimiser's seed.", 0, MAX_SEED)] = 0,
+    holdout_n: Annotated[
+        int | None,
+        _number(
+            "--holdout-n", "Held-out missions for the final comparison (default: --n).", 1, 10000
+        ),
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("runs/tune"),
+    config: ConfigOpt = None,
+    mission_fn: Annotated[
+        str | None, typer.Option(hidden=True, help="module:function instead of real missions")
+    ] = None,
+) -> None:
+    """Tune the selection parameters (CMA-ES; success first, then median ground time).
+
+    Every candidate is checked against the precedence specification first (as check-weights);
+    the best is compared with the defaults on held-out seeds and written as winner.yaml, a
+    --config file.
+    """
+    _check_planner(planner)
+    try:
+        check_output_dir(out)
+        from spibot.commands.tune import run_tune_command
+
+        run_tune_command(
+            suite,
+            n,
+            budget,
+            planner,
+            workers,
+            seed,
+            holdout_n,
+            out,
+            config_path=config,
+            mission_fn=mission_fn,
+        )
+    except ConfigError as error:
+        _fail(str(error))
+
+
+@app.command()
 def bench(
     out: Annotated[Path, typer.Option(help="Directory for bench.json.")] = Path("runs/bench"),
     rtf_runs: Annotated[
