@@ -755,7 +755,8 @@ def _planner_stats(rows: list[dict]) -> dict:
     }
 
 
-def _paired(rows_a: list[dict], rows_b: list[dict]) -> dict:
+def paired_rows(rows_a: list[dict], rows_b: list[dict]) -> dict:
+    """Two campaigns' rows paired by seed: success (McNemar) and ground time (sign test)."""
     by_seed_b = {r["seed"]: r for r in rows_b}
     pairs = [(a, by_seed_b[a["seed"]]) for a in rows_a if a["seed"] in by_seed_b]
     success = stats.paired_success(
@@ -782,7 +783,7 @@ def aggregate(rows: list[dict]) -> dict:
             group.pop("_switches")
             by_entry[p][label] = group
     paired = {
-        f"{a} vs {b}": _paired(per[a], per[b]) for a, b in itertools.combinations(planners, 2)
+        f"{a} vs {b}": paired_rows(per[a], per[b]) for a, b in itertools.combinations(planners, 2)
     }
     out = {
         "planners": {p: _planner_stats(per[p]) for p in planners},

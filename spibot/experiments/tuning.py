@@ -29,8 +29,7 @@ import numpy as np
 
 from spibot.core.precedence import Shape, check_precedence, solve_max_margin
 from spibot.core.selection import SelectionParams
-from spibot.experiments import stats
-from spibot.experiments.campaign import REAL_MISSION, Suite, run_campaign
+from spibot.experiments.campaign import REAL_MISSION, Suite, paired_rows, run_campaign
 from spibot.experiments.mission.config import MissionConfig
 
 SUCCESS_WEIGHT = 1e4  # one mission's success (>= 1/200) outweighs any ground-time difference
@@ -147,23 +146,15 @@ def _holdout(
 ) -> dict:
     tuned_rows = run(best, holdout_base)
     default_rows = run(defaults, holdout_base)
-    by_seed = {r["seed"]: r for r in default_rows}
-    pairs = [(a, by_seed[a["seed"]]) for a in tuned_rows if a["seed"] in by_seed]
-    success = stats.paired_success(
-        [a["success"] for a, _ in pairs], [b["success"] for _, b in pairs]
-    )
-    both = [(a, b) for a, b in pairs if a["success"] and b["success"]]
-    ground = stats.paired_difference(
-        [a["ground_time_s"] for a, _ in both], [b["ground_time_s"] for _, b in both]
-    )
+    paired = paired_rows(tuned_rows, default_rows)
     tuned_score, tuned_rate, tuned_ground = campaign_score(tuned_rows)
     default_score, default_rate, default_ground = campaign_score(default_rows)
     return {
         "seeds": [holdout_base, holdout_base + len(tuned_rows) - 1],
         "tuned": {"success_rate": tuned_rate, "median_ground_s": tuned_ground},
         "defaults": {"success_rate": default_rate, "median_ground_s": default_ground},
-        "paired_success": success.to_dict(),
-        "paired_ground_time_diff_s": ground.to_dict(),
+        "paired_success": paired["success"],
+        "paired_ground_time_diff_s": paired["ground_time_diff_s"],
         "tuned_beats_defaults": tuned_score < default_score,
     }
 
