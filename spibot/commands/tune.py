@@ -31,6 +31,8 @@ def _summary_md(result: dict) -> str:
 
     ps, pg = hold["paired_success"], hold["paired_ground_time_diff_s"]
     verdict = "beat" if hold["tuned_beats_defaults"] else "did not beat"
+    if s.get("best_is_defaults"):
+        verdict += " (no candidate scored better than the defaults on the training seeds)"
     return "\n".join(
         [
             f"# spibot tune: suite {s['suite']}, planner {s['planner']}",
