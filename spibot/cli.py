@@ -499,7 +499,13 @@ def tune(
         int, _number("--budget", "Candidates to try (CMA-ES asks them in generations).", 1, 10000)
     ] = 24,
     planner: Annotated[str, typer.Option(help="affordance | fsm | bt")] = "affordance",
-    workers: Annotated[int, _number("--workers", "Parallel mission processes.", 1, 1024)] = 1,
+    workers: Annotated[
+        int, _number("--workers", "Parallel workers (processes, or Ray CPUs).", 1, 1024)
+    ] = 1,
+    backend: Annotated[str, typer.Option(help="local (process pool) | ray")] = "local",
+    address: Annotated[
+        str | None, typer.Option(help="Ray cluster address (default: start a local instance).")
+    ] = None,
     seed: Annotated[int, _number("--seed", "The optimiser's seed.", 0, MAX_SEED)] = 0,
     holdout_n: Annotated[
         int | None,
@@ -520,6 +526,8 @@ def tune(
     --config file.
     """
     _check_planner(planner)
+    if backend not in ("local", "ray"):
+        _fail(f"--backend must be local or ray, not {backend!r}")
     try:
         check_output_dir(out)
         from spibot.commands.tune import run_tune_command
@@ -535,6 +543,8 @@ def tune(
             out,
             config_path=config,
             mission_fn=mission_fn,
+            backend=backend,
+            address=address,
         )
     except ConfigError as error:
         _fail(str(error))

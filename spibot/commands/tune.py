@@ -110,6 +110,8 @@ def run_tune_command(
     out: Path,
     config_path: Path | None = None,
     mission_fn: str | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict:
     from spibot.experiments.campaign import REAL_MISSION, load_suite
     from spibot.experiments.mission import MissionConfig
@@ -143,6 +145,8 @@ def run_tune_command(
             workers=workers,
             base_config=base,
             mission_fn=mission_fn or REAL_MISSION,
+            backend=backend,
+            address=address,
             on_candidate=on_candidate,
         ).to_dict()
     out.mkdir(parents=True, exist_ok=True)

@@ -171,6 +171,8 @@ def tune(
     workers: int = 1,
     base_config: MissionConfig | None = None,
     mission_fn: str = REAL_MISSION,
+    backend: str = "local",
+    address: str | None = None,
     on_candidate: Callable[[Candidate], None] | None = None,
 ) -> TuningResult:
     """Search `budget` candidates with CMA-ES; the best against the defaults on held-out seeds.
@@ -192,7 +194,9 @@ def tune(
             [planner],
             count,
             seed_base,
+            backend=backend,
             workers=workers,
+            address=address,
             base_config=config,
             mission_fn=mission_fn,
         )

@@ -118,3 +118,5 @@ def test_bad_arguments_are_refused_with_the_option_named(tmp_path):
     assert result.exit_code != 0 and "--n" in result.output
     result = CliRunner().invoke(app, ["tune", "--planner", "nope", "--out", str(tmp_path / "y")])
     assert result.exit_code != 0 and "--planner" in result.output
+    result = CliRunner().invoke(app, ["tune", "--backend", "slurm", "--out", str(tmp_path / "z")])
+    assert result.exit_code != 0 and "--backend" in result.output
