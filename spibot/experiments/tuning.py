@@ -88,6 +88,8 @@ def campaign_score(rows: list[dict]) -> tuple[float, float, float | None]:
 
 @dataclass
 class Candidate:
+    """One evaluated parameter set (index -1: the defaults) and how it scored."""
+
     index: int
     params: dict
     feasible: bool
@@ -102,6 +104,8 @@ class Candidate:
 
 @dataclass
 class TuningResult:
+    """Every candidate, the best, the defaults on the training seeds, the held-out comparison."""
+
     candidates: list[Candidate]
     best: Candidate
     defaults_train: Candidate
