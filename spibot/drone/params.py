@@ -237,11 +237,13 @@ class DroneMissionParams(ParamsModel):
         description="Load back at robot-alone this long while stowing = target dropped (est.).",
     )
     stow_confirm_s: float = Field(
-        2.0,
+        3.0,
         ge=0.0,
         description="At the stop, wait this long for the robot to report the case knocked out "
         "against the cradle (RetryRequest target_dropped) before claiming the retrieval: "
-        "its watch needs 1 s + the link's latency (est.).",
+        "its watch needs ~0.9 s (the fall to 0.5 m + 0.6 s) plus the link's latency, so a "
+        "drop in the first ~2 s is caught. 2 s let a case knocked out 1.3 s after docking be "
+        "claimed (faults campaign n = 12, radio_outage_grasp grass 20123) (est.).",
     )
     retract_clearance_m: float = Field(
         1.0, gt=0.0, description="Reel the robot this far above the surface to retry (est.)."

@@ -34,10 +34,10 @@ class CaseWatchParams(ParamsModel):
         "No echo is not evidence: the lid inside the 2 cm blind zone gives none either.",
     )
     lost_s: float = Field(
-        1.0,
+        0.6,
         gt=0,
-        description="Both sensors far this long = the case is gone (about 8 readings each: "
-        "one stray echo is not a loss).",
+        description="Both sensors far this long = the case is gone (~5 readings each at 8 Hz: "
+        "one stray echo is not a loss; shorter leaves the drone's stow_confirm_s more room).",
     )
     min_readings: int = Field(
         4,

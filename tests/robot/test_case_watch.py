@@ -31,11 +31,12 @@ def test_far_echoes_from_both_for_lost_s_are_a_lost_case_a_near_one_restarts_the
     watch.start(0.0)
     _feed(watch, 0.0, 2.0, front=0.05, rear=0.05)
     _feed(watch, 2.0, 2.0 + p.lost_s - 0.2, front=2.5, rear=2.6)
-    watch.on_range(RangeReading(2.0 + p.lost_s - 0.15, "rear", 0.06))  # a stray near echo
-    _feed(watch, 2.0 + p.lost_s - 0.1, 2.0 + p.lost_s + 0.5, front=2.5, rear=2.6)
-    assert not watch.lost(2.0 + p.lost_s + 0.5)
-    _feed(watch, 2.0 + p.lost_s + 0.5, 2.0 + 2 * p.lost_s + 0.1, front=2.5, rear=2.6)
-    assert watch.lost(2.0 + 2 * p.lost_s + 0.1)
+    t_stray = 2.0 + p.lost_s - 0.15
+    watch.on_range(RangeReading(t_stray, "rear", 0.06))  # a stray near echo
+    _feed(watch, t_stray + 0.05, t_stray + p.lost_s - 0.05, front=2.5, rear=2.6)
+    assert not watch.lost(t_stray + p.lost_s - 0.05)
+    _feed(watch, t_stray + p.lost_s - 0.05, t_stray + p.lost_s + 0.1, front=2.5, rear=2.6)
+    assert watch.lost(t_stray + p.lost_s + 0.1)
 
 
 def test_silent_or_echoless_sensors_say_nothing_and_an_unstarted_watch_never_fires():
@@ -80,7 +81,8 @@ def test_the_runtime_reports_a_case_lost_on_the_way_up_once_and_keeps_squeezing(
     (request,) = rig.link.sent_of(RetryRequest)
     assert request.reason is RetryReason.TARGET_DROPPED and request.attempt == 1
     sent_at = next(i for i, r in enumerate(records) if any("target_dropped" in s for s in r.sent))
-    assert 0.9 <= sent_at * 0.02 <= 1.2
+    lost_s = CaseWatchParams().lost_s
+    assert lost_s - 0.05 <= sent_at * 0.02 <= lost_s + 0.25
     assert rig.runtime.mode == "retrieving"
     assert all(np.allclose(r.joints, GRASP) for r in records)  # a wrong verdict drops nothing
 
