@@ -122,10 +122,6 @@ class TuningResult:
         }
 
 
-def _with_selection(base: MissionConfig, params: SelectionParams) -> MissionConfig:
-    return base.model_copy(update={"selection": params})
-
-
 def _evaluate(
     index: int,
     params: SelectionParams,
@@ -192,7 +188,7 @@ def tune(
     defaults = base.selection
 
     def run(params: SelectionParams, seed_base: int, count: int = n) -> list[dict]:
-        config = _with_selection(base, params)
+        config = base.model_copy(update={"selection": params})
         result = run_campaign(
             suite,
             [planner],

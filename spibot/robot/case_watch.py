@@ -69,10 +69,6 @@ class CaseWatch:
     def stop(self) -> None:
         self._t_start = None
 
-    @property
-    def watching(self) -> bool:
-        return self._t_start is not None
-
     def on_range(self, reading: RangeReading) -> None:
         seen = self._seen.get(reading.sensor) if self._t_start is not None else None
         if seen is None:
