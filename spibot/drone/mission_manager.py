@@ -85,6 +85,7 @@ from spibot.drone.params import DroneMissionParams
 from spibot.drone.phase_timers import PhaseTimers
 from spibot.drone.phases import TERMINAL, Outcome, Phase
 from spibot.drone.station_hold import StationHold
+from spibot.drone.stow_seat import StowSeat
 from spibot.link import codec
 
 __all__ = ["MissionManager", "MissionSummary", "Outcome", "Phase", "RobotLink", "TERMINAL"]
@@ -197,6 +198,8 @@ class MissionManager:
         self._handlers = self._phase_handlers()
         self.fault_watch = DroneFaultWatch(p.faults)
         self._cmd_mps = 0.0  # the line speed last commanded
+        self._seat: StowSeat | None = None  # STOW / ABORT_STOW: at the stowed length
+        self._seat_found_slip = False  # a seat found the drum slipping: no new attempt
         self._robot_action: str | None = None  # from the robot's last RobotStatus
         self._ground_goal: tuple[float, float] | None = None  # GROUND's station point
 
@@ -295,6 +298,7 @@ class MissionManager:
         self.phase = phase
         self._timers.restart(t)
         self._station.reset()
+        self._seat = None
 
     def _finish(self, t: float, outcome: Outcome, reason: str) -> None:
         self.outcome = outcome
@@ -457,13 +461,14 @@ class MissionManager:
         for _, msg in due:
             self.link.send(msg, t)
 
-    def _command(self, speed_mps: float) -> None:
+    def _command(self, speed_mps: float, into_cradle: bool = False) -> None:
+        """Set the line speed; only the cradle seat (`into_cradle`) may reel past the stop."""
         limit = self.p.line_speed_limit_mps
         speed = max(-limit, min(limit, speed_mps))
         paid = self._reading.paid_out_m if self._reading else 0.0
         if speed > 0.0 and paid >= self.p.tether_length_m:
             speed = 0.0  # never unspool the whole drum
-        if speed < 0.0 and self._stow_m is not None and paid <= self._stow_m:
+        if speed < 0.0 and self._stow_m is not None and paid <= self._stow_m and not into_cradle:
             speed = 0.0  # never reel the robot into the stop
         self.max_speed_cmd_mps = max(self.max_speed_cmd_mps, abs(speed))
         self._cmd_mps = speed
@@ -743,12 +748,42 @@ class MissionManager:
             self.claimed_success = False
             self._retract(t, "target_dropped")
             return
-        stowed = self._go_to_length(self._stow_m, self.p.lift_speed_mps)
-        # Latched from the first arrival (the line is held there within tolerance): the
-        # robot has stow_confirm_s to report a case knocked out against the cradle.
-        arrived = stowed or self._timers.at_stop.since is not None
-        if self._timers.at_stop.update(t, arrived):
+        seated = self._seated_in_cradle(t)
+        if seated is None:
+            return
+        if not seated:
+            if self._seat is not None and self._seat.failed:
+                self.claimed_success = False
+                self._finish(t, Outcome.WINCH_FAULT, "cradle not found: the winch slips")
+            return
+        # Latched from the seating: the robot has stow_confirm_s to report a case knocked out
+        # against the cradle.
+        self._timers.at_stop.update(t, True)
+        if self._timers.at_stop.has_held(t):
             self._finish(t, Outcome.SUCCESS, "robot and target stowed")
+
+    def _seated_in_cradle(self, t: float) -> bool | None:
+        """None on the way to the stowed length; there, whether the cradle has been felt.
+
+        The encoder alone cannot tell (a slipping drum lets out line it never counts):
+        spibot.drone.stow_seat creeps in until the load shows the cradle.
+        """
+        assert self._stow_m is not None and self._reading is not None
+        if self._seat is None:
+            if not self._go_to_length(self._stow_m, self.p.lift_speed_mps):
+                return None
+            self._seat = StowSeat(self.p.stow_seat, self.p.lift_speed_mps)
+        levels = self.load.levels
+        if levels is None:
+            return True  # nothing to weigh against (no calibration): the encoder's word
+        full_n = levels.hanging_n + self.p.target_weight_n
+        seat = self._seat
+        speed = seat.speed(t, self._reading.paid_out_m, self._stow_m, self._reading.load_n, full_n)
+        self._command(speed, into_cradle=True)
+        if seat.slipping and self.fault_watch.note(t, "winch", "slip"):
+            log.warning("t=%.2f winch slips: the stowed length reached, no cradle", t)
+        self._seat_found_slip = self._seat_found_slip or seat.slipping
+        return seat.seated
 
     def _on_retract(self, t: float) -> None:
         assert self._retract_from_m is not None and self._stow_m is not None
@@ -787,7 +822,11 @@ class MissionManager:
             self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up waiting for link")
 
     def _next_attempt_or_give_up(self, t: float) -> None:
-        if self.attempt >= self.p.max_attempts:
+        if self._seat_found_slip:
+            # The encoder's lengths (touchdown, clearances) are off by what slipped: no new
+            # landing on them; reel in by the load and end.
+            self._give_up(t, Outcome.WINCH_FAULT, "winch slips: no new attempt")
+        elif self.attempt >= self.p.max_attempts:
             self._give_up(t, Outcome.GAVE_UP_ATTEMPTS, f"{self.attempt} attempts used")
         elif self._elapsed(t) > self.p.mission_time_limit_s:
             self._give_up(t, Outcome.GAVE_UP_TIME, "mission time used up")
@@ -819,6 +858,7 @@ class MissionManager:
 
     def _on_abort_stow(self, t: float) -> None:
         assert self._stow_m is not None
-        if self._go_to_length(self._stow_m, self.p.lift_speed_mps):
+        seated = self._seated_in_cradle(t)
+        if seated or (self._seat is not None and self._seat.failed):
             assert self.outcome is not None
             self._finish(t, self.outcome, "stowed after giving up")

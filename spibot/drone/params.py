@@ -12,6 +12,7 @@ from spibot.config import ParamsModel
 from spibot.core.constants import GRAVITY_MPS2
 from spibot.core.winch_motor import WinchMotorSpec
 from spibot.drone.fault_watch import DroneFaultParams
+from spibot.drone.stow_seat import StowSeatParams
 
 
 class DroneMissionParams(ParamsModel):
@@ -308,6 +309,11 @@ class DroneMissionParams(ParamsModel):
         default_factory=DroneFaultParams,
         description="The drone's fault detection thresholds (spibot.drone.fault_watch).",
     )
+    stow_seat: StowSeatParams = Field(
+        default_factory=StowSeatParams,
+        description="Finding the cradle at the end of a stow by the winch's load "
+        "(spibot.drone.stow_seat).",
+    )
 
     # --- derived figures -------------------------------------------------------------------
     @property
@@ -351,6 +357,10 @@ class DroneMissionParams(ParamsModel):
         for name in ("descent_speed_mps", "lift_speed_mps"):
             if getattr(self, name) > limit:
                 raise ValueError(f"{name} exceeds the winch's loaded line speed {limit:.3f} m/s")
+        if (self.stow_seat.slip_speed_mps or 0.0) > limit:
+            raise ValueError(
+                f"stow_seat.slip_speed_mps exceeds the winch's loaded line speed {limit:.3f} m/s"
+            )
         if self.link_attempt_giveup_s < self.link_timeout_s:
             raise ValueError("link_attempt_giveup_s must not be shorter than link_timeout_s")
         if self.robot_mass_min_kg >= self.robot_mass_max_kg:

@@ -27,6 +27,10 @@ from spibot.world.fault_plan import ArmedFault
 
 SNAG_STIFFNESS_N_PER_M = 5000.0  # a leg wedged under a root or a mat edge (est.)
 SLIP_MIN_TENSION_N = 5.0  # the drum slips only with a load on the line (est.)
+# The drum may reel a little past the stowed length: the wire then pulls the top plate into the
+# cradle (2 mm above it at the stowed length) and the tension rises until the motor stalls
+# or back-drives; the floor only keeps a runaway command from folding the tendon (est.).
+PAST_STOW_M = 0.05
 
 
 class SimWinchParams(ParamsModel):
@@ -111,7 +115,7 @@ class SimWinch:
         return float(self._sensordata[self._force_adr])
 
     def set_paid_out(self, paid_out_m: float) -> None:
-        self.paid_out_m = _clip(float(paid_out_m), 0.0, self.p.max_paid_out_m)
+        self.paid_out_m = _clip(float(paid_out_m), -PAST_STOW_M, self.p.max_paid_out_m)
         self._apply_length()
 
     def _apply_length(self) -> None:
@@ -182,7 +186,7 @@ class SimWinch:
             # force; a robot jammed in the cradle saw 1-4 kN, 15x what this winch can pull).
             self.line_speed_mps = max(self.line_speed_mps, p.backdrive_speed_mps)
         new = self.paid_out_m + self.line_speed_mps * dt
-        if new < 0.0 or new > p.max_paid_out_m:
+        if new < -PAST_STOW_M or new > p.max_paid_out_m:
             self.line_speed_mps = 0.0
         self.set_paid_out(new)
         t = float(self.data.time)

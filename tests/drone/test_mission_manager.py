@@ -39,6 +39,9 @@ DROP_XY = (0.0, 0.0)
 MISSION_ID = 4711
 
 
+CRADLE_N_PER_M = 5000.0  # the top plate squeezed against the cradle: 5 N per mm
+
+
 class FakeWorld:
     """Drone hovering over flat ground, winch, robot on the wire, target on the ground."""
 
@@ -51,6 +54,7 @@ class FakeWorld:
         hang_offset: float = 0.25,
         noise_n: float = 1.5,
         spike_prob: float = 0.01,
+        slip_mps: float = 0.0,
     ) -> None:
         self.rng = rng
         self.m_robot = m_robot
@@ -60,7 +64,9 @@ class FakeWorld:
         self.noise_n = noise_n
         self.spike_prob = spike_prob
         self.ground_drop = 0.0  # deck moving away (m)
-        self.paid_out = 0.0
+        self.paid_out = 0.0  # truth; below 0 the wire pulls the robot into the cradle
+        self.slip_mps = slip_mps  # line slipping out on the drum under load (fault)
+        self.slipped = 0.0  # ... which the encoder does not count
         self.cmd = 0.0
         self.speed = 0.0
         self.commands: list[float] = []
@@ -87,8 +93,8 @@ class FakeWorld:
         load = self.m_robot * GRAVITY_MPS2
         if self.holding_target and clearance > 0.1:  # target hangs 0.1 m under the robot
             load += self.m_target * GRAVITY_MPS2
-        if self.paid_out < 0.02:
-            load += 15.0  # stowed: platelet pressed against the stop
+        if self.paid_out < 0.0:
+            load += CRADLE_N_PER_M * -self.paid_out  # pulled into the cradle
         return load
 
     # --- device: Winch ---
@@ -103,7 +109,10 @@ class FakeWorld:
         if self.rng.random() < self.spike_prob:
             noisy += 40.0
         return WinchReading(
-            t=self.t, paid_out_m=self.paid_out, line_speed_mps=self.speed, load_n=max(0.0, noisy)
+            t=self.t,
+            paid_out_m=self.paid_out - self.slipped,
+            line_speed_mps=self.speed,
+            load_n=max(0.0, noisy),
         )
 
     # --- device: DroneFlight ---
@@ -120,7 +129,9 @@ class FakeWorld:
         if abs(self.cmd) > cap + 1e-9:
             self.clipped += 1
         self.speed = float(np.clip(self.cmd, -cap, cap))
-        self.paid_out = max(0.0, self.paid_out + self.speed * dt)
+        slip = self.slip_mps * dt if self.true_load() > 5.0 else 0.0
+        self.slipped += slip
+        self.paid_out = max(-0.05, self.paid_out + self.speed * dt + slip)
         step = self.goal - self.pos
         dist = float(np.linalg.norm(step))
         if dist > 1e-9:
@@ -856,3 +867,25 @@ def test_a_lost_case_on_the_last_attempt_ends_unclaimed():
     mgr, _, _, _ = run([Attempt("grasp", 8.0)], params=params, on_tick=hook)
     s = mgr.summary()
     assert s.outcome is Outcome.GAVE_UP_ATTEMPTS and s.claimed_success is False
+
+
+# --- the stow seated by the winch's load, not the encoder ----------------------------------------
+
+
+def test_a_healthy_stow_is_seated_in_the_cradle_and_reports_no_fault():
+    mgr, world, _, _ = run([Attempt("grasp", 8.0)])
+    s = mgr.summary()
+    assert s.outcome is Outcome.SUCCESS and s.claimed_success
+    # pulled into the cradle, but only a little: the seat stops at the contact load
+    assert -0.01 < world.paid_out < 0.0
+    assert world.true_load() < (world.m_robot + world.m_target) * GRAVITY_MPS2 + 40.0
+    assert mgr.fault_watch.detected == []
+
+
+def test_a_slipping_drum_is_reported_and_the_robot_is_reeled_up_to_the_cradle():
+    mgr, world, _, _ = run([Attempt("grasp", 8.0)], slip_mps=0.02)
+    s = mgr.summary()
+    assert world.slipped > 0.3  # the encoder's stowed length left the robot far below
+    assert s.outcome is Outcome.SUCCESS and s.claimed_success
+    assert world.paid_out < 0.0  # truth: in the cradle
+    assert [(f.device, f.kind) for f in mgr.fault_watch.detected] == [("winch", "slip")]

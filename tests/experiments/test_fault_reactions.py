@@ -96,3 +96,15 @@ def test_radio_outage_during_the_grasp_keeps_the_grasp_and_recovers():
     assert report["link"]["robot"]["link_losses"] or report["drone"]["link_losses"]
     ended_safely(report)
     assert report["success"]
+
+
+@pytest.mark.slow
+def test_a_slipping_winch_is_found_at_the_stow_and_the_robot_seated_in_the_cradle():
+    # The encoder reaches the stowed length with the robot still far below (the line slipped
+    # out uncounted): the drone must not take that for a stow.
+    report = fly({"device": "winch", "kind": "slip"})
+    seen = detections(report, "winch")
+    assert [d["kind"] for d in seen] == ["slip"]
+    assert report["success"], report["failure_reason"]  # ground truth: held and reeled in
+    assert report["truth_final"]["paid_out_m"] < 0.05
+    ended_safely(report)

@@ -1,0 +1,100 @@
+"""Seating the stowed robot in the cradle: the stop found by the winch current, not the encoder.
+
+The encoder counts drum turns. A drum that slips under load (fault `winch slip`) lets out line
+it never counts, so "the encoder reads the stowed length" can leave the robot hanging below the
+drone (the faults campaign: 12 of 12 such stows claimed). The stop itself is the second
+reference: past the stowed length the wire pulls the top plate into the cradle and the motor
+current rises above the hanging weight. So at the stowed length the drone creeps in until the
+load shows the cradle and holds there, pressing again whenever the load falls back (a slipping
+drum lets the robot sink). A Dynamixel in current-based position mode does the same: a goal
+past the stop under a current limit.
+
+If the encoder runs `search_m` past the stowed length without meeting the cradle, the drum has
+slipped: that is reported once and the rest of the way is reeled at `slip_speed_mps` (creeping a
+lost metre against the slip would take minutes). Pure: readings in, a line speed out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pydantic import Field
+
+from spibot.config import ParamsModel
+from spibot.core.dwell import Dwell
+
+
+class StowSeatParams(ParamsModel):
+    """How the drone finds the cradle at the end of a stow (est.; see docs/parameters.md)."""
+
+    creep_speed_mps: float = Field(
+        0.02,
+        gt=0.0,
+        description="Reel-in speed past the stowed length until the cradle is felt (the "
+        "length goal's floor speed: a healthy stow meets the cradle within ~1 cm).",
+    )
+    search_m: float = Field(
+        0.04,
+        gt=0.0,
+        description="Encoder travel past the stowed length within which a healthy stow meets "
+        "the cradle (2 mm gap + 1 cm length tolerance + swing); beyond it the drum slips.",
+    )
+    slip_speed_mps: float | None = Field(
+        None,
+        gt=0.0,
+        description="Reel-in speed once the drum is known to slip; default the lift speed "
+        "(0.06 m/s kept the robot rocking on the short wire longer: 5 of 16 cases slid out).",
+    )
+    contact_margin_n: float = Field(
+        15.0,
+        gt=0.0,
+        description="Load this far above robot + case = pulled against the cradle: stop "
+        "pressing; half of it held for contact_s = seated. Hanging at the stop the reading "
+        "swings +-10 N around the weight (simulation).",
+    )
+    contact_s: float = Field(
+        0.2, gt=0.0, description="Contact held this long = seated (a swing's peak is shorter)."
+    )
+    max_overtravel_m: float = Field(
+        6.0,
+        gt=0.0,
+        description="Encoder travel past the stowed length after which the cradle is not "
+        "coming (more than the whole line): the stow has failed.",
+    )
+
+
+@dataclass
+class StowSeat:
+    """One stow's seating: `speed` each tick, then read `seated`, `slipping` and `failed`."""
+
+    p: StowSeatParams = field(default_factory=StowSeatParams)
+    lift_speed_mps: float = 0.09  # the slip speed unless p.slip_speed_mps says otherwise
+    seated: bool = False  # the cradle felt for contact_s (latched: a later swing cannot undo it)
+    slipping: bool = False  # the encoder passed the search window without the cradle
+    failed: bool = False  # max_overtravel_m used up: no cradle to be found
+
+    def __post_init__(self) -> None:
+        self._contact = Dwell(self.p.contact_s)
+
+    def speed(self, t: float, paid_m: float, stow_m: float, load_n: float, full_n: float) -> float:
+        """Line speed this tick (negative = reel in; 0 = hold) at the stowed length.
+
+        `paid_m`: the encoder's paid-out length; `stow_m`: its reading at the stowed stop;
+        `load_n`: the winch's load reading; `full_n`: the load of robot + case hanging.
+        """
+        # Touching from half the margin: the press stops at the full margin and a slipping
+        # drum lets the load fall back between presses, which must not read as lost contact.
+        touching = load_n > full_n + 0.5 * self.p.contact_margin_n
+        if self._contact.update(t, touching):
+            self.seated = True
+        if load_n > full_n + self.p.contact_margin_n:
+            return 0.0  # the cradle takes the pull: do not squeeze harder
+        overtravel = stow_m - paid_m
+        if overtravel > self.p.max_overtravel_m:
+            self.failed = True
+            return 0.0
+        if overtravel > self.p.search_m and not self.seated:
+            self.slipping = True
+        if not self.slipping:
+            return -self.p.creep_speed_mps
+        return -(self.p.slip_speed_mps or self.lift_speed_mps)
