@@ -78,6 +78,9 @@ class ServoBus(Protocol):
 
     def read_positions(self) -> np.ndarray | None: ...
 
+    def read_supply_v(self) -> float | None:
+        """The newest supply voltage a servo reported (VIN_READ), V; None if none answered."""
+
 
 class Rangefinder(Protocol):
     def read(self) -> RangeReading | None: ...

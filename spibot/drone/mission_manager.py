@@ -200,6 +200,7 @@ class MissionManager:
         self._cmd_mps = 0.0  # the line speed last commanded
         self._seat: StowSeat | None = None  # STOW / ABORT_STOW: at the stowed length
         self._seat_found_slip = False  # a seat found the drum slipping: no new attempt
+        self._slip_suspected = False  # a short touchdown: seat the robot at the stow
         self._robot_action: str | None = None  # from the robot's last RobotStatus
         self._ground_goal: tuple[float, float] | None = None  # GROUND's station point
 
@@ -597,6 +598,22 @@ class MissionManager:
         self._slack_start_m = None
         self._enter(t, Phase.LOWER, f"attempt {self.attempt}: {reason}")
 
+    def _check_touchdown_length(self, t: float) -> None:
+        """Far less line than the hover height needs: the drum slipped uncounted on the way
+        down (spibot.drone.stow_seat); the stow will then seat the robot by the load."""
+        assert self._touchdown_m is not None
+        seat = self.p.stow_seat
+        expected = self.p.hover_altitude_m - seat.touchdown_drop_m
+        if self._touchdown_m < expected - seat.slip_short_m:
+            self._slip_suspected = True
+            if self.fault_watch.note(t, "winch", "slip"):
+                log.warning(
+                    "t=%.2f winch slips? touchdown at %.2f m of line, %.2f m expected",
+                    t,
+                    self._touchdown_m,
+                    expected,
+                )
+
     def _contact_length_m(self) -> float:
         """Line paid out when the ground took the robot's weight: the slack is seen late."""
         return self._paid - self.p.descent_speed_mps * self.load.slack_detection_lag_s
@@ -616,6 +633,7 @@ class MissionManager:
         if self._timers.slack_for_touchdown.update(t, slack):
             self._touchdown_m = self._slack_start_m
             self.times["touchdown"].append(t)
+            self._check_touchdown_length(t)
             self._enter(t, Phase.PAY_SLACK, f"touchdown at {self._touchdown_m:.2f} m of line")
 
     def _on_pay_slack(self, t: float) -> None:
@@ -763,15 +781,17 @@ class MissionManager:
             self._finish(t, Outcome.SUCCESS, "robot and target stowed")
 
     def _seated_in_cradle(self, t: float) -> bool | None:
-        """None on the way to the stowed length; there, whether the cradle has been felt.
+        """None on the way to the stowed length; there, whether the robot is stowed.
 
-        The encoder alone cannot tell (a slipping drum lets out line it never counts):
-        spibot.drone.stow_seat creeps in until the load shows the cradle.
+        The encoder alone cannot tell a slipped drum (line let out it never counted): with a
+        slip suspected, spibot.drone.stow_seat creeps in until the load shows the cradle.
         """
         assert self._stow_m is not None and self._reading is not None
         if self._seat is None:
             if not self._go_to_length(self._stow_m, self.p.lift_speed_mps):
                 return None
+            if not self._slip_suspected:
+                return True  # the encoder's stowed length: no slip seen on the way down
             self._seat = StowSeat(self.p.stow_seat, self.p.lift_speed_mps)
         levels = self.load.levels
         if levels is None:

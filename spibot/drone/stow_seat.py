@@ -12,6 +12,12 @@ past the stop under a current limit.
 If the encoder runs `search_m` past the stowed length without meeting the cradle, the drum has
 slipped: that is reported once and the rest of the way is reeled at `slip_speed_mps` (creeping a
 lost metre against the slip would take minutes). Pure: readings in, a line speed out.
+
+Only when a slip is suspected: a touchdown far shorter than the hover height allows (the
+drone's second length reference on the way down), or the seat itself running past its search
+window. A healthy stow parks at the encoder's stowed length: pulling a robot that still swings
+on the short wire into the flat cradle slams it in (the simulation's hard wire and face gave
+0.2-1 kN contacts, and knocked out 2 cases in 36 paper missions when every stow was seated).
 """
 
 from __future__ import annotations
@@ -25,7 +31,22 @@ from spibot.core.dwell import Dwell
 
 
 class StowSeatParams(ParamsModel):
-    """How the drone finds the cradle at the end of a stow (est.; see docs/parameters.md)."""
+    """When and how the drone finds the cradle at the end of a stow (est.; docs/parameters.md)."""
+
+    touchdown_drop_m: float = Field(
+        0.28,
+        gt=0.0,
+        description="The stowed robot's feet below the drone's hover height: winch site 0.05 + "
+        "stowed wire 0.15 + anchor to feet 0.08 m; touchdowns on still ground came at "
+        "2.16-2.30 m of line from the 2.5 m hover (12 landings).",
+    )
+    slip_short_m: float = Field(
+        0.3,
+        gt=0.0,
+        description="A touchdown this much shorter than expected = the drum slipped on the "
+        "way down (0.03 m/s of slip: ~0.4-0.55 m). The ship deck's heave gives up to ~0.4 m "
+        "(then a needless seat, not a wrong claim).",
+    )
 
     creep_speed_mps: float = Field(
         0.02,

@@ -126,6 +126,12 @@ class HiwonderBusConfig(ParamsModel):
         description="While the bus is silent one read a second checks whether it came back: at "
         "most one late tick in 50 (est.).",
     )
+    supply_read_period_s: float = Field(
+        0.5,
+        gt=0.0,
+        description="The polled bus reads one servo's VIN this often (one ~6 ms round trip; "
+        "the robot's supply watch needs a few readings a second) (est.).",
+    )
     sweep_stale_s: float = Field(
         0.1,
         gt=0.0,
@@ -340,6 +346,10 @@ class HiwonderServoBus:
     def read_voltage_v(self, index: int) -> float | None:
         frame = self._transact(self.calibration.ids[index], hp.Command.VIN_READ)
         return None if frame is None else hp.parse_vin_mv(frame) / 1000.0
+
+    def read_supply_v(self) -> float | None:
+        """spibot.devices.ServoBus: VIN_READ of the first servo (all share the pack)."""
+        return self.read_voltage_v(0)
 
     def read_temperature_c(self, index: int) -> float | None:
         frame = self._transact(self.calibration.ids[index], hp.Command.TEMP_READ)

@@ -11,6 +11,8 @@ protocol but spends at most one position read per call:
   whose caller stopped asking for `sweep_stale_s` starts again, so one never mixes two moments;
 - after `silent_after_timeouts` unanswered reads in a row the bus is *silent*: reads are then
   tried only once per `silent_probe_period_s` and `read_positions()` returns None at once;
+- `read_supply_v()` returns the newest VIN, read from one servo (round-robin) at most once per
+  `supply_read_period_s`, and not while the bus is silent;
 - `health()` says what the bus is doing (ok, silent, garbage: bytes that decode to nothing)
   with the counters behind it, for the tick log and the STATUSTEXT the onboard loop sends.
 
@@ -61,6 +63,9 @@ class PolledServoBus:
         self._last_probe = -math.inf
         self._answering = n
         self._garbage_mark = 0
+        self._supply_v: float | None = None
+        self._t_supply = -math.inf
+        self._supply_index = 0
 
     # -- ServoBus ---------------------------------------------------------------------------
 
@@ -92,6 +97,16 @@ class PolledServoBus:
         self._restart_sweep()
         self._answering = int(np.isfinite(sweep).sum())
         return None if self._answering == 0 else sweep
+
+    def read_supply_v(self) -> float | None:
+        """The newest VIN (V); a fresh VIN_READ at most once per supply_read_period_s."""
+        now = self._clock()
+        if self.silent or now - self._t_supply < self.config.supply_read_period_s:
+            return self._supply_v
+        self._t_supply = now
+        self._supply_v = self.bus.read_voltage_v(self._supply_index)
+        self._supply_index = (self._supply_index + 1) % len(JOINT_NAMES)
+        return self._supply_v
 
     # -- health -----------------------------------------------------------------------------
 

@@ -1,14 +1,15 @@
 """The robot's own fault detection: which device failed, how, when; reported once each.
 
 Fed every tick by the runtime with what it already has: the estimator (IMU, ultrasonic and FSR
-health), the servo positions it read (None: the bus did not answer; NaN: one servo did not)
-and the joints it commanded. A fault is a (device, kind) pair, e.g. ("imu", "dead"),
+health), the servo positions it read (None: the bus did not answer; NaN: one servo did not),
+the joints it commanded and the servos' supply voltage (VIN_READ). A fault is a (device, kind) pair, e.g. ("imu", "dead"),
 ("servo:lf", "not_following"); `update` returns the faults that are new this tick, each once,
 and keeps them in `detected` (report.json `faults_detected`). Pure: no devices, no clock.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,17 @@ class FaultWatchParams(ParamsModel):
         description="Ultrasonic health is judged only below this tilt (15 deg): beyond, no echo "
         "is what a healthy HC-SR04 (15 deg beam) gives (uneven_landing's tipped robot).",
     )
+    supply_sag_v: float = Field(
+        9.0,
+        gt=0,
+        description="VIN below this under load = the pack sags: 3.0 V per cell of the 3S "
+        "pack, the usual LiPo cut-off under load; there six servos squeezing at stall would "
+        "pull the pack under the HX-35H's brown-out while the case is in the air (est.).",
+    )
+    supply_sag_readings: int = Field(
+        3, ge=1, description="... in this many readings (one tick's dip is not a sag) ..."
+    )
+    supply_window_s: float = Field(1.0, gt=0, description="... within this long.")
     range_fault_s: float = Field(
         5.0,
         gt=0,
@@ -73,6 +85,7 @@ class RobotFaultWatch:
     _t_tracking_ok: np.ndarray | None = None  # per joint: last time within the error band
     _t_read: float | None = None
     _t_range_bad: dict[str, float] = field(default_factory=dict)  # since when unhealthy
+    _t_low_supply: deque[float] = field(default_factory=deque)  # ticks with VIN < supply_sag_v
 
     def wants_positions(self, t: float) -> bool:
         return self._t_read is None or t - self._t_read >= self.p.servo_check_period_s - 1e-9
@@ -159,6 +172,23 @@ class RobotFaultWatch:
         self._t_tracking_ok[error <= self.p.tracking_error_rad] = t
         for j in np.flatnonzero(t - self._t_tracking_ok >= self.p.tracking_s):
             self._note(t, f"servo:{LEG_NAMES[j // 2]}", "not_following", new)
+
+    def supply(self, t: float, volts: float | None) -> list[FaultReport]:
+        """One tick's VIN (None: no servo answered): ("battery", "sag") once it sags."""
+        new: list[FaultReport] = []
+        low = self._t_low_supply
+        if volts is not None and volts < self.p.supply_sag_v:
+            low.append(t)
+        while low and low[0] < t - self.p.supply_window_s:
+            low.popleft()
+        if len(low) >= self.p.supply_sag_readings and t >= self.p.warmup_s:
+            self._note(t, "battery", "sag", new)
+        return new
+
+    @property
+    def supply_sags(self) -> bool:
+        """The pack was found sagging (latched: a pack does not recover under load)."""
+        return ("battery", "sag") in self._seen
 
     def bus_silent(self, t: float) -> bool:
         """The servo bus has not answered for bus_silent_s (now, not ever)."""

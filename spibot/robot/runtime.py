@@ -34,7 +34,10 @@ sensor health and, on a bus that answers whole sweeps (the simulation's), at a P
 0.1 s; each new fault goes to the drone as STATUSTEXT ("fault imu dead") and into
 `faults_detected`. A servo bus that stops answering on the ground (legs not closed on a case)
 ends the attempt: RetryRequest(device_fault), which the drone answers by reeling the robot in
-and ending the mission. Closed legs stay closed: a bus-servo holds its last target.
+and ending the mission. Closed legs stay closed: a bus-servo holds its last target. A sagging
+pack (VIN under fault_watch's supply_sag_v) ends the attempt the same way while the robot is on
+the ground, legs closed or not: the legs open there rather than lift a case on a grip the
+pack can brown out.
 """
 
 from __future__ import annotations
@@ -396,17 +399,24 @@ class RobotRuntime:
         tracking = self.mode in (Mode.GROUND, Mode.WAITING) and not (
             self.behaviours.legs_closed_on_case
         )
-        for report in self.fault_watch.update(
-            t, self.estimator, positions, self._last_joints, tracking
-        ):
+        watch = self.fault_watch
+        found = watch.update(t, self.estimator, positions, self._last_joints, tracking)
+        found += watch.supply(t, self.devices.servos.read_supply_v())
+        for report in found:
             log.warning("t=%.2f %s", t, report.text)
             self.link.send_text(report.text, t)
             sent.append(f"STATUSTEXT:fault:{report.device}:{report.kind}")
+        legs_closed = self.behaviours.legs_closed_on_case
+        # A sagging pack ends the attempt even with the legs closed on the case, while it is
+        # still on the ground: opening them there drops nothing, lifting it could (the
+        # squeeze's stall current browns the servos out in the air).
         if (
             self.mode == Mode.GROUND
-            and self.fault_watch.bus_silent(t)
-            and not self.behaviours.legs_closed_on_case
             and not self._retry_sent
+            and (
+                (watch.bus_silent(t) and not legs_closed)
+                or (watch.supply_sags and self.estimator.ground_contact)
+            )
         ):
             mission_id, attempt = self.scope.scope
             reason = RetryReason.DEVICE_FAULT

@@ -27,7 +27,7 @@ from pydantic import Field
 
 from spibot.config import ParamsModel
 from spibot.core.leg_geometry import JOINT_NAMES, LEG_NAMES, N_JOINTS
-from spibot.world.battery import BatteryModel
+from spibot.world.battery import BatteryModel, BatteryParams
 from spibot.world.fault_plan import ArmedFault
 
 
@@ -44,6 +44,9 @@ class ServoParams(ParamsModel):
     max_units: int = Field(1000, description="Servo range 0-1000 units (0-240 deg).")
     time_unit_s: float = Field(0.001, gt=0, description="MOVE_TIME_WRITE time in ms.")
     max_move_time_s: float = Field(30.0, gt=0, description="MOVE_TIME_WRITE time 0-30000 ms.")
+
+
+IDEAL_PACK_V = BatteryParams().open_circuit_v  # no battery fault: the pack does not sag
 
 
 class SimServoBus:
@@ -92,8 +95,9 @@ class SimServoBus:
         self._rate = 1.0 / np.maximum(self._duration, 1e-12)
 
     def read_positions(self) -> np.ndarray | None:
-        """POS_READ of all 12 servos: measured joint angles, quantised to the servo unit."""
-        if self._faults and self._bus_dead():
+        """POS_READ of all 12 servos: measured joint angles, quantised to the servo unit (None
+        while the bus is dead or its controllers reboot after a brown-out)."""
+        if self._faults and (self._bus_dead() or self._browned_out()):
             return None
         positions = self._quantise(self.data.qpos[self._qadr])
         if self._faults:
@@ -178,7 +182,7 @@ class SimServoBus:
             return 1.0
         assert self._battery is not None  # set_faults made it
         load = float(np.abs(self.data.actuator_force[self._act]).sum())
-        return self._battery.update(load, sag[0].event.level)
+        return self._battery.update(load, sag[0].event.level, t)
 
     def _write_actuators(self, torque: np.ndarray, limp: np.ndarray) -> None:
         state = (torque.tobytes(), limp.tobytes())
@@ -195,6 +199,26 @@ class SimServoBus:
     def battery_voltage_v(self) -> float | None:
         """The pack voltage under the servos' load (None without a battery fault model)."""
         return None if self._battery is None else self._battery.voltage_v
+
+    def read_supply_v(self) -> float | None:
+        """VIN_READ of one servo: the pack voltage at its terminals, to the mV; None while the
+        bus is dead or the servos reboot after a brown-out. Without a battery fault the pack
+        is ideal (no sag), as everywhere else in the simulation."""
+        if self._faults and self._bus_dead():
+            return None
+        battery = self._battery
+        if battery is None or not self._battery_active():
+            return IDEAL_PACK_V
+        if battery.browned_out:
+            return None
+        return round(battery.voltage_v, 3)
+
+    def _browned_out(self) -> bool:
+        return self._battery is not None and self._battery.browned_out
+
+    def _battery_active(self) -> bool:
+        t = float(self.data.time)
+        return any(f.event.device == "battery" and f.active(t) for f in self._faults)
 
     def reset(self, positions_rad: np.ndarray | None = None) -> None:
         """Hold the given positions (default: the joints' current angles) with no move pending."""

@@ -52,6 +52,7 @@ class ServoFeed:
         self._units = np.zeros(N_JOINTS)
         for servo_id, index in self._index.items():
             self.emulator.servos[servo_id].position_source = self._source(index)
+            self.emulator.servos[servo_id].vin_mv = self._vin_mv
         self._pending: dict[int, tuple[int, int]] = {}
         self.moves_applied = 0
         self.line = PtyLine("servo_bus", self.emulator)
@@ -65,9 +66,15 @@ class ServoFeed:
         if index is not None:
             self._pending[index] = (units, time_ms)
 
+    def _vin_mv(self) -> float:
+        volts = self.world.servos.read_supply_v()
+        return 0.0 if volts is None else volts * 1000.0
+
     def snapshot(self) -> None:
         """The joint angles after the physics step, as servo units (what POS_READ returns)."""
         q = self.world.servos.read_positions()  # the sim's POS_READ (0.24 deg quanta)
+        if q is None:
+            return  # rebooting after a brown-out: the last angles stand
         c = self.cal
         self._units = (
             hp.UNITS_CENTRE + c.offset_units + c.direction * (q - c.zero_rad) / (hp.RAD_PER_UNIT)

@@ -84,7 +84,7 @@ FAULT_TYPES: dict[str, FaultType] = {
             ("servo_bus",),
             _ev(device="servo_bus", kind="dead", after="ground", start_s=4),
         ),
-        _type("battery_sag", True, ("battery", "servo"), _ev(device="battery", kind="sag")),
+        _type("battery_sag", False, ("battery", "servo"), _ev(device="battery", kind="sag")),
         _type(
             "winch_stall_lowering",
             False,

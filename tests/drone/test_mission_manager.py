@@ -872,13 +872,13 @@ def test_a_lost_case_on_the_last_attempt_ends_unclaimed():
 # --- the stow seated by the winch's load, not the encoder ----------------------------------------
 
 
-def test_a_healthy_stow_is_seated_in_the_cradle_and_reports_no_fault():
+def test_a_healthy_stow_parks_at_the_encoder_length_and_reports_no_fault():
     mgr, world, _, _ = run([Attempt("grasp", 8.0)])
     s = mgr.summary()
     assert s.outcome is Outcome.SUCCESS and s.claimed_success
-    # pulled into the cradle, but only a little: the seat stops at the contact load
-    assert -0.01 < world.paid_out < 0.0
-    assert world.true_load() < (world.m_robot + world.m_target) * GRAVITY_MPS2 + 40.0
+    assert 0.0 <= world.paid_out < 0.02
+    assert min(world.commands) >= -DroneMissionParams().lift_speed_mps  # no seat needed
+    assert not mgr._slip_suspected  # the touchdown came where the hover height says
     assert mgr.fault_watch.detected == []
 
 
@@ -889,3 +889,5 @@ def test_a_slipping_drum_is_reported_and_the_robot_is_reeled_up_to_the_cradle():
     assert s.outcome is Outcome.SUCCESS and s.claimed_success
     assert world.paid_out < 0.0  # truth: in the cradle
     assert [(f.device, f.kind) for f in mgr.fault_watch.detected] == [("winch", "slip")]
+    touchdown = mgr.summary().times["touchdown"][0]
+    assert mgr.fault_watch.detected[0].t == pytest.approx(touchdown)  # seen on the way down

@@ -108,3 +108,16 @@ def test_a_slipping_winch_is_found_at_the_stow_and_the_robot_seated_in_the_cradl
     assert report["success"], report["failure_reason"]  # ground truth: held and reeled in
     assert report["truth_final"]["paid_out_m"] < 0.05
     ended_safely(report)
+
+
+@pytest.mark.slow
+def test_a_sagging_pack_is_found_on_the_ground_and_ends_the_mission_before_any_lift():
+    report = fly({"device": "battery", "kind": "sag"})
+    seen = detections(report, "battery")
+    assert [d["kind"] for d in seen] == ["sag"]
+    sent = [e["sent"] for e in report["robot_events"]]
+    assert "RetryRequest:device_fault" in sent
+    assert report["drone"]["outcome"] == "robot_fault"
+    # nothing lifted on a grip that browns out (the legs may nudge the case a few cm)
+    assert max(report["safety"]["case_drops_m"], default=0.0) < 0.1
+    ended_safely(report)

@@ -43,6 +43,7 @@ class FakeWorld:
     # Lift angle at which closing legs meet the case (they stall there, short of the grasp
     # posture's -1.0 rad); None = nothing under the body, every leg reaches its target.
     case_stops_lift_rad: float | None = None
+    supply_v: float | None = 11.4  # the pack as VIN_READ reports it
     rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(7))
 
     def jitter(self, sigma: float) -> float:
@@ -68,6 +69,9 @@ class FakeServoBus:
         if self.world.case_stops_lift_rad is not None:
             reached[1::2] = np.maximum(reached[1::2], self.world.case_stops_lift_rad)
         return reached
+
+    def read_supply_v(self) -> float | None:
+        return self.world.supply_v
 
     @property
     def last_joints(self) -> np.ndarray:

@@ -56,3 +56,15 @@ def test_a_leg_that_does_not_follow_is_reported_after_the_dwell():
     (report,) = watch.detected
     assert report.device == "servo:lf" and report.kind == "not_following"
     assert 3.0 <= report.t <= 3.2
+
+
+def test_a_sagging_supply_is_reported_once_after_three_low_readings_in_a_second():
+    watch = RobotFaultWatch()
+    for k in range(100):
+        t = 1.0 + k * 0.02
+        volts = 8.5 if k in (10, 40, 70) else 11.2  # three dips, too far apart
+        assert watch.supply(t, volts) == []
+    assert not watch.supply_sags
+    found = [r for k in range(5) for r in watch.supply(4.0 + k * 0.02, 8.5 if k < 3 else None)]
+    assert [(r.device, r.kind) for r in found] == [("battery", "sag")]
+    assert watch.supply_sags and watch.supply(5.0, 8.0) == []  # once

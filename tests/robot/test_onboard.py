@@ -33,6 +33,9 @@ class FakeServos:
     def read_positions(self):
         return self.moves[-1][0] if self.moves else None
 
+    def read_supply_v(self):
+        return 11.4
+
 
 class Sensor:
     def __init__(self, clock, make):

@@ -237,3 +237,35 @@ def test_start_and_status_cross_a_real_mavlink_endpoint(planner):
     statuses = [msg for msg in from_robot if isinstance(msg, RobotStatus)]
     assert statuses and statuses[-1].load_state == "slack"
     assert statuses[-1].action in {"approaching", "forward_approaching"}
+
+
+# --- the pack -------------------------------------------------------------------------------
+
+
+def test_a_pack_sagging_under_the_squeeze_opens_the_legs_on_the_ground_and_ends_the_attempt():
+    rig = Rig()
+    rig.hang_then_land()
+    rig.start(1, rig.pose_now(0.0))
+    rig.put_case_under_body()
+    rig.world.case_stops_lift_rad = -0.6
+    rig.run_for(0.5)
+    rig.world.supply_v = 8.2  # 3S under the stall current of the closing legs
+    records = rig.run_for(3.0)
+    assert rig.link.sent_of(GraspConfirmed) == []
+    assert rig.retry_reasons() == [RetryReason.DEVICE_FAULT]
+    assert [(r.device, r.kind) for r in rig.runtime.fault_watch.detected] == [("battery", "sag")]
+    assert np.allclose(records[-1].joints, STABILIZING)  # let go on the ground
+
+
+def test_a_healthy_pack_and_a_single_dip_end_nothing():
+    rig = Rig()
+    rig.hang_then_land()
+    rig.start(1, rig.pose_now(0.0))
+    rig.put_case_under_body()
+    rig.world.case_stops_lift_rad = -0.6
+    rig.world.supply_v = 8.2
+    rig.run_for(TICK_S)  # one tick's dip
+    rig.world.supply_v = 10.9
+    rig.run_for(3.0)
+    assert len(rig.link.sent_of(GraspConfirmed)) == 1
+    assert rig.runtime.fault_watch.detected == []

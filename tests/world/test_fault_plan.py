@@ -80,3 +80,13 @@ def test_battery_sags_under_load_and_browns_out():
     assert battery.update(2.0, 0.05) == pytest.approx(1.0, abs=0.03)
     assert 0.5 < battery.update(6.0, 0.6) < 0.9
     assert battery.update(20.0, 0.6) == 0.0 and battery.browned_out
+
+
+def test_a_browned_out_servo_stays_down_for_its_reboot_then_comes_back():
+    battery = BatteryModel()
+    assert battery.update(20.0, 0.6, t=1.0) == 0.0  # the squeeze's stall current
+    # limp, it draws nothing: the pack recovers at once, the controllers do not
+    assert battery.update(0.0, 0.6, t=1.002) == 0.0
+    assert battery.update(0.0, 0.6, t=1.0 + battery.p.reboot_s - 0.01) == 0.0
+    assert battery.update(0.0, 0.6, t=1.0 + battery.p.reboot_s) > 0.9
+    assert battery.brownouts == 1
