@@ -14,7 +14,9 @@ GROUND --RetryRequest / link given up / ground timeout--> RETRACT [-> LINK_WAIT]
 -> LOWER
 LIFT --load says robot alone--> RETRACT ...;  STOW --target dropped--> RETRACT ...
 LIFT / STOW --RetryRequest target_dropped (the robot's ultrasonics)--> RETRACT ...
-STOW: at the stop, success only after `stow_confirm_s` without the robot reporting a drop
+STOW: at the stop, success only after `stow_confirm_s` without the robot reporting a drop;
+with a winch slip suspected (a touchdown far short of the hover height) "at the stop" means
+seated in the cradle by the load (`StowSeat`), not the encoder's stowed length
 any --attempts or time used up / fault--> ABORT_STOW -> FAILED
 
 Commands are scoped: StartMission / AbortMission carry (mission_id, attempt); a RetryRequest or
@@ -46,7 +48,8 @@ station are reported; every fault found goes to the robot as STATUSTEXT and into
 
 Helpers: `LoadMonitor` (what the wire carries, calibration and verification weighings),
 `LiftOff` (flying over the case, slow take-up, climbing), `StationHold` (settled over a point),
-`PhaseTimers` (the dwells of the phase under way), `MissionSummary` (what `summary()` returns).
+`PhaseTimers` (the dwells of the phase under way), `StowSeat` (the cradle found by the load),
+`MissionSummary` (what `summary()` returns).
 """
 
 from __future__ import annotations

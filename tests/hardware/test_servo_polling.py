@@ -110,3 +110,17 @@ def test_vin_limit_write_frame():
     assert frame[5:9] == (9000).to_bytes(2, "little") + (12900).to_bytes(2, "little")
     with pytest.raises(hp.ProtocolError):
         hp.vin_limit_write(1, 13000, 12000)
+
+
+def test_the_supply_is_read_from_one_servo_at_most_twice_a_second():
+    view, emulator, clock = polled()
+    for servo in emulator.servos.values():
+        servo.vin_mv = 10800.0
+    replies = view.bus.stats.replies
+    readings = []
+    for _ in range(50):  # one second of 50 Hz ticks
+        clock.advance(0.02)
+        readings.append(view.read_supply_v())
+    assert readings[0] == pytest.approx(10.8)
+    assert all(r == pytest.approx(10.8) for r in readings)  # the newest between reads
+    assert view.bus.stats.replies - replies == 2  # one VIN_READ per 0.5 s
