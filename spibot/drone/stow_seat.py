@@ -6,18 +6,18 @@ drone (the faults campaign: 12 of 12 such stows claimed). The stop itself is the
 reference: past the stowed length the wire pulls the top plate into the cradle and the motor
 current rises above the hanging weight. So at the stowed length the drone creeps in until the
 load shows the cradle and holds there, pressing again whenever the load falls back (a slipping
-drum lets the robot sink). A Dynamixel in current-based position mode does the same: a goal
-past the stop under a current limit.
+drum lets the robot sink).
 
 If the encoder runs `search_m` past the stowed length without meeting the cradle, the drum has
 slipped: that is reported once and the rest of the way is reeled at `slip_speed_mps` (creeping a
 lost metre against the slip would take minutes). Pure: readings in, a line speed out.
 
-Only when a slip is suspected: a touchdown far shorter than the hover height allows (the
-drone's second length reference on the way down), or the seat itself running past its search
-window. A healthy stow parks at the encoder's stowed length: pulling a robot that still swings
-on the short wire into the flat cradle slams it in (the simulation's hard wire and face gave
-0.2-1 kN contacts, and knocked out 2 cases in 36 paper missions when every stow was seated).
+The mission manager seats only when a slip is suspected: a touchdown far shorter than the
+hover height allows (`touchdown_drop_m`, `slip_short_m`: the drone's second length reference,
+on the way down). A healthy stow parks at the encoder's stowed length: pulling a robot that
+still swings on the short wire into the flat cradle slams it in (the simulation's hard wire and
+face gave 0.2-1 kN contacts, and knocked out 2 cases in 36 paper missions when every stow was
+seated; capping the pull did not help: docs/results.md).
 """
 
 from __future__ import annotations
