@@ -121,6 +121,11 @@ FLIGHT_MODES = ("direct", "mavlink")  # MissionConfig.flight
 PERCEPTION_MODES = ("model", "camera")  # MissionConfig.perception
 
 
+def _check_backend(name: str) -> None:
+    if name not in ("local", "ray"):
+        _fail(f"--backend must be local or ray, not {name!r}")
+
+
 def _check_planner(name: str, allow_all: bool = False) -> None:
     allowed = PLANNER_NAMES + (("all",) if allow_all else ())
     if name not in allowed:
@@ -467,8 +472,7 @@ def campaign(
 ) -> None:
     """Run N randomized missions per planner; write summary.json, summary.md and plots."""
     _check_planner(planner, allow_all=True)
-    if backend not in ("local", "ray"):
-        _fail(f"--backend must be local or ray, not {backend!r}")
+    _check_backend(backend)
     try:
         check_output_dir(out)
         from spibot.commands.campaign import run_campaign_command
@@ -526,8 +530,7 @@ def tune(
     --config file.
     """
     _check_planner(planner)
-    if backend not in ("local", "ray"):
-        _fail(f"--backend must be local or ray, not {backend!r}")
+    _check_backend(backend)
     try:
         check_output_dir(out)
         from spibot.commands.tune import run_tune_command

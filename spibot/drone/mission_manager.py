@@ -795,7 +795,8 @@ class MissionManager:
                 return None
             if not self._slip_suspected:
                 return True  # the encoder's stowed length: no slip seen on the way down
-            self._seat = StowSeat(self.p.stow_seat, self.p.lift_speed_mps)
+            seat_p = self.p.stow_seat
+            self._seat = StowSeat(seat_p, seat_p.slip_speed_mps or self.p.lift_speed_mps)
         levels = self.load.levels
         if levels is None:
             return True  # nothing to weigh against (no calibration): the encoder's word

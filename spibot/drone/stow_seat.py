@@ -89,7 +89,7 @@ class StowSeat:
     """One stow's seating: `speed` each tick, then read `seated`, `slipping` and `failed`."""
 
     p: StowSeatParams = field(default_factory=StowSeatParams)
-    lift_speed_mps: float = 0.09  # the slip speed unless p.slip_speed_mps says otherwise
+    slip_speed_mps: float = 0.09  # reel-in once slipping (the caller resolves the default)
     seated: bool = False  # the cradle felt for contact_s (latched: a later swing cannot undo it)
     slipping: bool = False  # the encoder passed the search window without the cradle
     failed: bool = False  # max_overtravel_m used up: no cradle to be found
@@ -116,6 +116,4 @@ class StowSeat:
             return 0.0
         if overtravel > self.p.search_m and not self.seated:
             self.slipping = True
-        if not self.slipping:
-            return -self.p.creep_speed_mps
-        return -(self.p.slip_speed_mps or self.lift_speed_mps)
+        return -(self.slip_speed_mps if self.slipping else self.p.creep_speed_mps)

@@ -873,12 +873,11 @@ def test_a_lost_case_on_the_last_attempt_ends_unclaimed():
 
 
 def test_a_healthy_stow_parks_at_the_encoder_length_and_reports_no_fault():
-    mgr, world, _, _ = run([Attempt("grasp", 8.0)])
+    mgr, world, _, trace = run([Attempt("grasp", 8.0)])
     s = mgr.summary()
     assert s.outcome is Outcome.SUCCESS and s.claimed_success
-    assert 0.0 <= world.paid_out < 0.02
-    assert min(world.commands) >= -DroneMissionParams().lift_speed_mps  # no seat needed
-    assert not mgr._slip_suspected  # the touchdown came where the hover height says
+    # never reeled past the stowed length into the cradle (a seat would end below 0)
+    assert min(paid for _, _, paid in trace) >= 0.0 and world.paid_out < 0.02
     assert mgr.fault_watch.detected == []
 
 

@@ -32,7 +32,7 @@ def test_past_the_search_window_without_the_cradle_the_drum_slips_and_it_reels_f
     p = seat.p
     assert seat.speed(0.0, -(p.search_m - 0.001), 0.0, FULL_N, FULL_N) == -p.creep_speed_mps
     assert not seat.slipping
-    assert seat.speed(0.1, -(p.search_m + 0.001), 0.0, FULL_N, FULL_N) == -seat.lift_speed_mps
+    assert seat.speed(0.1, -(p.search_m + 0.001), 0.0, FULL_N, FULL_N) == -seat.slip_speed_mps
     assert seat.slipping and not seat.seated
 
 
