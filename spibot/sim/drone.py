@@ -87,6 +87,7 @@ class SimDroneFlight:
         self.p = params
         self.setpoint = np.array([x, y, altitude], dtype=float)
         self.goal = self.setpoint.copy()
+        self.vxy = np.zeros(2)
         self.vz = 0.0
         self._measured_position = measured_position
         self._ground_z = ground_z
@@ -95,17 +96,25 @@ class SimDroneFlight:
         self.goal = np.array([x_m, y_m, altitude_m], dtype=float)
 
     def advance(self, dt: float) -> None:
-        """Move the set-point towards the goal, within the loaded drone's speed limits."""
+        """Move the set-point towards the goal, within the loaded drone's speed and
+        acceleration limits (a loaded multirotor starts, stops and climbs gently)."""
+        p = self.p
         step = self.goal - self.setpoint
         dist = float(np.linalg.norm(step[:2]))
-        max_step = self.p.drone_transit_speed_mps * dt
-        if dist > max_step:
-            step[:2] *= max_step / dist
-        # Vertical: speed and acceleration limited (a loaded multirotor climbs gently).
-        p = self.p
-        wanted = max(-p.drone_climb_speed_mps, min(p.drone_climb_speed_mps, step[2] / dt))
-        dv = p.drone_vertical_accel_mps2 * dt
-        self.vz += max(-dv, min(dv, wanted - self.vz))
+        # Horizontal: towards the goal at up to the transit speed, slowing to stop on it.
+        accel = p.drone_horizontal_accel_mps2
+        speed = min(p.drone_transit_speed_mps, math.sqrt(2.0 * accel * dist), dist / dt)
+        wanted = step[:2] * (speed / dist) if dist > 0.0 else np.zeros(2)
+        dv = wanted - self.vxy
+        dv_norm = float(np.linalg.norm(dv))
+        if dv_norm > accel * dt:
+            dv *= accel * dt / dv_norm
+        self.vxy = self.vxy + dv
+        step[:2] = self.vxy * dt
+        # Vertical: speed and acceleration limited.
+        wanted_vz = max(-p.drone_climb_speed_mps, min(p.drone_climb_speed_mps, step[2] / dt))
+        dvz = p.drone_vertical_accel_mps2 * dt
+        self.vz += max(-dvz, min(dvz, wanted_vz - self.vz))
         step[2] = self.vz * dt
         self.setpoint += step
 

@@ -29,6 +29,13 @@ class WorldParams(ParamsModel):
     drone_climb_speed_mps: float = Field(
         0.3, gt=0, description="Vertical speed of the autopilot with the robot hanging (est.)."
     )
+    drone_horizontal_accel_mps2: float = Field(
+        0.5,
+        gt=0,
+        description="Horizontal acceleration limit with the load hanging (est., as the "
+        "vertical): a set-point jumping to the transit speed in one tick kicked the stowed "
+        "robot on its 0.15 m wire into the cradle, where it stuck (the drone's weighing failed).",
+    )
     drone_vertical_accel_mps2: float = Field(
         0.5, gt=0, description="Vertical acceleration limit with the load hanging (est.)."
     )

@@ -78,6 +78,10 @@ class SimWorld:
         self.flight = self.drone.flight
         self.drone.place(d.time)
         self._hang_robot(landing.yaw)
+        # The drone has been hovering with the robot stowed: its thrust trim already carries
+        # the robot (from zero, it sagged 0.15 m in the first second of every mission).
+        robot_mass = float(m.body_subtreemass[m.body("spibot").id])
+        self.drone.sag.trim_n = robot_mass * -float(m.opt.gravity[2])
         self.servos = self._stand_robot()
         self.sensors = make_robot_sensors(
             m, d, np.random.SeedSequence(spec.seeds.imu), faults=self.p.faults
@@ -121,7 +125,9 @@ class SimWorld:
         anchor_local = m.site_pos[m.site("tether_anchor").id].copy()
         winch = d.site_xpos[m.site("winch").id].copy()
         adr = m.jnt_qposadr[m.joint("spibot_root").id]
-        pos = winch - np.array([0.0, 0.0, self.p.winch.stowed_length_m + 0.01]) - anchor_local
+        # At the wire's length exactly: hung 1 cm lower, the tendon limit snapped it up
+        # (~200-900 N) and it bounced for ~1 s at the start of every mission.
+        pos = winch - np.array([0.0, 0.0, self.p.winch.stowed_length_m]) - anchor_local
         d.qpos[adr : adr + 3] = pos
         # Same bits (zero signs included) as the former (cos(yaw/2), 0, 0, sin(yaw/2)).
         mujoco.mju_euler2Quat(d.qpos[adr + 3 : adr + 7], np.array([0.0, 0.0, yaw]), "XYZ")

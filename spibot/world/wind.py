@@ -9,8 +9,12 @@ does not depend on the order in which times are queried), read by linear interpo
 position loop closes around a point mass pushed by quadratic drag in the wind:
     e'' = -wn^2 e - 2 zeta wn e' - ki * int(e) + F_drag(w - e') / m,   ki = wn^2 / T_i
 The integral term trims out the mean wind (so the mean error tends to zero, as on a real
-autopilot); gusts leave the residual error. A slow Gauss-Markov navigation wander (GNSS/vision
-estimate error) is added on top. The tilt the thrust must take is reported too.
+autopilot); gusts leave the residual error. The loop closes on the drone's *estimate* of its
+position, which carries a slow Gauss-Markov navigation wander n (GNSS/vision error): the loop
+sees e + n, so the airframe follows -n through the loop's own dynamics (its bandwidth filters
+the wander; adding n to the position directly gave the airframe the white-noise velocity of the
+wander's increments, ~0.1-0.16 m/s changing every 20 ms, which shook the robot on its stiff
+wire: slack a quarter of the time, 0-190 N). The tilt the thrust must take is reported too.
 Frames: world, x/y horizontal, z up; wind vectors say where the air moves TO (m/s).
 """
 
@@ -221,15 +225,25 @@ class DroneHoverParams(ParamsModel):
     )
 
 
-def _loop_matrices(wn: float, zeta: float, ki: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation of [int e, e, e'] driven by an acceleration."""
+def _loop_matrices(
+    wn: float, zeta: float, ki: float, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of the loop's state [int(e + n), e, e'].
+
+    Inputs: an acceleration u (drag / mass) and the navigation error n of the estimate the
+    loop closes on: int' = e + n, e'' = -ki int - wn^2 (e + n) - 2 zeta wn e' + u. (The
+    damping term uses the true velocity: the velocity estimate comes from the IMU-aided
+    filter, not from differentiating the wandering position.)
+    """
     a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki, -(wn**2), -2.0 * zeta * wn]])
     b = np.array([0.0, 0.0, 1.0])
-    m = np.zeros((4, 4))
+    e = np.array([1.0, 0.0, -(wn**2)])
+    m = np.zeros((5, 5))
     m[:3, :3] = a
     m[:3, 3] = b
+    m[:3, 4] = e
     em = expm(m * dt)
-    return em[:3, :3], em[:3, 3]
+    return em[:3, :3], em[:3, 3], em[:3, 4]
 
 
 class DroneStationKeeping:
@@ -251,28 +265,35 @@ class DroneStationKeeping:
             (p.vertical_natural_freq_radps, p.vertical_damping_ratio, ki_z),
         ]
         disc = [_loop_matrices(wn, z, ki, self.dt) for wn, z, ki in self._gains]
-        # One block-diagonal step for the three axes (state order: axis-major [int e, e, e']).
+        # One block-diagonal step for the three axes (state order: axis-major
+        # [int(e + n), e, e']), driven by the drag acceleration (b9) and the wander n (e9).
         self._a9 = np.zeros((9, 9))
         self._b9 = np.zeros((9, 3))
-        for axis, (ad, bd) in enumerate(disc):
+        self._e9 = np.zeros((9, 3))
+        for axis, (ad, bd, ed) in enumerate(disc):
             self._a9[3 * axis : 3 * axis + 3, 3 * axis : 3 * axis + 3] = ad
             self._b9[3 * axis : 3 * axis + 3, axis] = bd
+            self._e9[3 * axis : 3 * axis + 3, axis] = ed
         self._wn = np.array([g[0] for g in self._gains])
         self._zeta = np.array([g[1] for g in self._gains])
         self._ki = np.array([g[2] for g in self._gains])
-        # Start trimmed for the mean wind (the drone has been hovering a while).
-        a_mean = self._drag(wind.params.mean_vector()) / p.mass_kg
-        self._x = np.zeros((3, 3))
-        for axis, (_, _, ki) in enumerate(self._gains):
-            self._x[axis, 0] = a_mean[axis] / ki
         self._nav_sigma = np.array(
             [p.nav_wander_std_m, p.nav_wander_std_m, p.vertical_nav_wander_std_m]
         )
         self._nav_a = float(np.exp(-self.dt / p.nav_wander_tau_s))
         self._nav = self._rng.standard_normal(3) * self._nav_sigma
+        # Start settled (the drone has been hovering a while): trimmed for the mean wind, and
+        # where its estimate puts the set-point (e = -n).
+        a_mean = self._drag(wind.params.mean_vector()) / p.mass_kg
+        self._x = np.zeros((3, 3))
+        for axis, (_, _, ki) in enumerate(self._gains):
+            self._x[axis, 0] = a_mean[axis] / ki
+            self._x[axis, 1] = -self._nav[axis]
         # Columns: offset xyz, velocity xyz, roll, pitch.
         self._grid = _Grid(self.dt, 8)
-        self._grid.values = self._rows(wind.velocity(0.0)[None, :], self._x[None], self._nav)
+        self._grid.values = self._rows(
+            wind.velocity(0.0)[None, :], self._x[None], self._nav[None, :]
+        )
         self._t_next = self.dt
 
     def _drag(self, rel_air: np.ndarray) -> np.ndarray:
@@ -286,13 +307,14 @@ class DroneStationKeeping:
         force = 0.5 * p.air_density_kgpm3 * p.drag_area_m2 * np.linalg.norm(rel, axis=1)[:, None]
         force = force * rel
         ki, wn, zeta = self._ki, self._wn, self._zeta
-        acc = -ki * xs[:, :, 0] - wn**2 * xs[:, :, 1] - 2 * zeta * wn * xs[:, :, 2]
+        # The loop acts on the estimated error e + n (the integral state already is of it).
+        acc = -ki * xs[:, :, 0] - wn**2 * (xs[:, :, 1] + nav) - 2 * zeta * wn * xs[:, :, 2]
         acc = acc + force / p.mass_kg
         # Thrust = m (a + g z) - F_drag; body z must point along it (yaw held at zero).
         thrust = p.mass_kg * (acc + np.array([0.0, 0.0, GRAVITY_MPS2])) - force
         pitch = np.arctan2(thrust[:, 0], thrust[:, 2])
         roll = np.arctan2(-thrust[:, 1], np.hypot(thrust[:, 0], thrust[:, 2]))
-        return np.column_stack([xs[:, :, 1] + nav, xs[:, :, 2], roll, pitch])
+        return np.column_stack([xs[:, :, 1], xs[:, :, 2], roll, pitch])
 
     def _chunk(self, n: int) -> np.ndarray:
         noise = self._rng.standard_normal((n, 3)) * self._nav_sigma
@@ -305,12 +327,12 @@ class DroneStationKeeping:
         winds = self.wind.velocity(np.concatenate([[times[0] - self.dt], times]))
         xs = np.empty((n, 9))
         x = self._x.reshape(9).copy()
-        a9, b9 = self._a9, self._b9
+        a9, b9, e9 = self._a9, self._b9, self._e9
         c = 0.5 * self.params.air_density_kgpm3 * self.params.drag_area_m2 / self.params.mass_kg
         for k in range(n):
-            # Drag held over the step (zero-order hold), evaluated at the step start.
+            # Drag and the wander held over the step (zero-order hold), taken at its start.
             rel = winds[k] - x[2::3]
-            x = a9 @ x + b9 @ (c * np.sqrt(rel @ rel) * rel)
+            x = a9 @ x + b9 @ (c * np.sqrt(rel @ rel) * rel) + e9 @ nav[k]
             xs[k] = x
         self._x = x.reshape(3, 3).copy()
         self._t_next = float(times[-1] + self.dt)

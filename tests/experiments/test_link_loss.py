@@ -162,9 +162,10 @@ def assert_robot_held_still(flight: Flight, t_from: float, t_to: float) -> None:
     track = np.array([p for p in flight.report["trajectory"] if t_from <= p[0] < t_to])
     spread = track.max(axis=0) - track.min(axis=0)
     # Standing on the rocking pontoon the feet creep: under MuJoCo 4.2 the robot turns ~0.1
-    # deg/s (0.053 rad in the 27 s hold of approach-60s, 2.4 cm), which is not walking (the
-    # slowest turning gait is > 0.3 rad/s).
-    assert spread[1] < 0.03 and spread[2] < 0.03 and spread[3] < 0.08, spread
+    # deg/s (0.053 rad in the 27 s hold of approach-60s, 2.4 cm; with the drone's smooth
+    # station keeping 3.5 cm in 26 s, the wire slack all the while), which is not walking (the
+    # slowest gait covers > 0.3 rad/s, ~0.1 m/s: metres in such a hold).
+    assert spread[1] < 0.05 and spread[2] < 0.05 and spread[3] < 0.08, spread
 
 
 def assert_winch_still(flight: Flight, t_from: float, t_to: float) -> None:

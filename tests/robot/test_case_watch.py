@@ -60,6 +60,32 @@ def test_dragging_the_case_over_the_ground_is_not_a_loss():
     assert not watch.lost(5.0)
 
 
+def test_sensors_that_never_saw_the_case_say_nothing():
+    # An off-centre grip with the lid under neither cone: both read the ground beside the
+    # case at the grasp, and it falls away as the robot is lifted (pontoon seed 1000).
+    watch = CaseWatch()
+    _feed(watch, -1.0, 0.0, front=0.15, rear=0.15)
+    watch.start(0.0)
+    for k, t in enumerate(np.arange(0.0, 3.0, 0.1)):
+        _feed(
+            watch, float(t), float(t) + 0.1, front=0.15 + 0.3 * k * 0.1, rear=0.16 + 0.3 * k * 0.1
+        )
+    assert not watch.lost(3.0)
+    # A missing echo now and then is a dropout, not the lid in the blind zone.
+    watch = CaseWatch()
+    watch.start(0.0)
+    _feed(watch, 0.0, 1.0, front=0.15, rear=0.15)
+    watch.on_range(RangeReading(1.0, "rear", None))
+    _feed(watch, 1.0, 4.0, front=2.0, rear=2.0)
+    assert not watch.lost(4.0)
+    # One that saw the lid just before the grasp does watch: the case falls away from it.
+    watch = CaseWatch()
+    _feed(watch, -1.0, 0.0, front=0.05, rear=0.15)
+    watch.start(0.0)
+    _feed(watch, 0.0, 2.0, front=2.0, rear=2.0)
+    assert watch.lost(2.0)
+
+
 def _grasped_rig() -> Rig:
     rig = Rig()
     rig.hang_then_land()

@@ -77,7 +77,22 @@ def test_no_wind_leaves_only_navigation_wander():
     hover = _hover(0.0, nav_wander_std_m=0.05)
     off = hover.drone_offset(T)
     assert off[:, 0].std() == pytest.approx(0.05, rel=0.35)
-    assert np.all(np.abs(hover.drone_rpy(T[:1000])[:, :2]) < 1e-9)
+    # Following a slow wander needs almost no tilt (< 0.6 deg).
+    assert np.all(np.abs(hover.drone_rpy(T)[:, :2]) < 0.01)
+
+
+def test_wander_is_flown_through_the_position_loop():
+    # The airframe follows its estimate's wander through its loop: smooth, no white-noise
+    # velocity (added straight to the position, the 3 cm vertical wander gave ~0.1 m/s
+    # velocity jumps every 20 ms, i.e. ~5 m/s^2 of shaking at the winch).
+    hover = _hover(0.0, nav_wander_std_m=0.05, vertical_nav_wander_std_m=0.03)
+    t = np.arange(10.0, 200.0, 0.02)
+    off = hover.drone_offset(t)
+    accel = np.diff(off, n=2, axis=0) / 0.02**2
+    assert np.sqrt(np.mean(accel**2, axis=0)).max() < 0.1
+    assert off[:, 2].std() == pytest.approx(0.03, rel=0.5)
+    fd = np.gradient(off, 0.02, axis=0)
+    np.testing.assert_allclose(hover.drone_velocity(t)[5:-5], fd[5:-5], atol=0.005)
 
 
 def test_tilt_leans_into_the_wind():
