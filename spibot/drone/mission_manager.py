@@ -770,15 +770,17 @@ class MissionManager:
             self._retract(t, "target_dropped")
             return
         seated = self._seated_in_cradle(t)
-        if seated is None:
-            return
         if not seated:
-            if self._seat is not None and self._seat.failed:
+            # Off the stop (not there yet, or pulled out of it: a tilting drone squeezing the
+            # robot in the cradle back-drives the winch): the confirmation starts again once
+            # seated, so the robot has the whole window to report a case thrown out meanwhile
+            # (SS4 seed 191029: knocked out 2.2 s after seating, claimed 1.5 s later).
+            self._timers.at_stop.reset()
+            if seated is not None and self._seat is not None and self._seat.failed:
                 self.claimed_success = False
                 self._finish(t, Outcome.WINCH_FAULT, "cradle not found: the winch slips")
             return
-        # Latched from the seating: the robot has stow_confirm_s to report a case knocked out
-        # against the cradle.
+        # The robot has stow_confirm_s at the stop to report a case knocked out there.
         self._timers.at_stop.update(t, True)
         if self._timers.at_stop.has_held(t):
             self._finish(t, Outcome.SUCCESS, "robot and target stowed")

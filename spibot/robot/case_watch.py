@@ -11,7 +11,8 @@ target_dropped) before the drone claims the retrieval.
 
 A sensor may say "gone" only if it has seen the case at or after the grasp: a near echo (the
 lid), or no echo several times running (the lid in its blind zone; a single missing echo is
-the sensor's ordinary dropout). One that read the ground beside the case then (an
+the sensor's ordinary dropout, and counts neither way: after a drop, far echoes from the deck
+3 m down alternate with none, SS4 seed 191029). One that read the ground beside the case then (an
 off-centre grip with the lid under neither cone; pontoon seed 1000 read 0.15 m from both)
 sees the ground fall away as the robot is lifted, which is no evidence of a loss.
 
@@ -103,6 +104,8 @@ class CaseWatch:
         if seen is None:
             return
         seen.saw_case = seen.saw_case or saw_case
+        if d is None and silent < self.p.blind_readings:
+            return  # a dropout: neither near nor far (a falling case's far echoes come and go)
         if d is not None and d > self.p.far_m:
             seen.far_since += 1
         else:

@@ -890,3 +890,25 @@ def test_a_slipping_drum_is_reported_and_the_robot_is_reeled_up_to_the_cradle():
     assert [(f.device, f.kind) for f in mgr.fault_watch.detected] == [("winch", "slip")]
     touchdown = mgr.summary().times["touchdown"][0]
     assert mgr.fault_watch.detected[0].t == pytest.approx(touchdown)  # seen on the way down
+
+
+def test_a_robot_pulled_out_of_the_stop_gets_the_whole_confirmation_again():
+    # A tilting drone squeezing the stowed robot back-drives the winch: the line runs out
+    # of the stop, and the confirmation wait starts again once the robot is back.
+    events: dict = {}
+
+    def pull_out(t, world, mgr):
+        at_stop = mgr.phase.value == "stow" and world.paid_out < 0.02
+        if at_stop and "arrived" not in events:
+            events["arrived"] = t
+        elif "arrived" in events and "pulled" not in events and t > events["arrived"] + 2.0:
+            world.paid_out = 0.06
+            events["pulled"] = t
+        elif "pulled" in events and at_stop and "back" not in events:
+            events["back"] = t
+
+    mgr, _, _, _ = run([Attempt("grasp", 8.0)], on_tick=pull_out)
+    s = mgr.summary()
+    assert s.outcome is Outcome.SUCCESS
+    succeeded = next(tr["t"] for tr in s.transitions if tr["to"] == "succeeded")
+    assert succeeded - events["back"] >= DroneMissionParams().stow_confirm_s - 0.05

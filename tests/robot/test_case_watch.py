@@ -86,6 +86,17 @@ def test_sensors_that_never_saw_the_case_say_nothing():
     assert watch.lost(2.0)
 
 
+def test_a_drop_seen_through_dropouts_is_a_loss():
+    # After a drop the deck 3 m down echoes now and then: far echoes alternate with none.
+    watch = CaseWatch()
+    _feed(watch, -1.0, 0.0, front=0.05, rear=0.05)
+    watch.start(0.0)
+    for k, t in enumerate(np.arange(0.0, 2.0, 0.1)):
+        far = 3.3 if k % 3 != 1 else None
+        _feed(watch, float(t), float(t) + 0.1, front=far, rear=far)
+    assert watch.lost(2.0)
+
+
 def _grasped_rig() -> Rig:
     rig = Rig()
     rig.hang_then_land()
