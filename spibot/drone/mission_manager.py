@@ -776,7 +776,7 @@ class MissionManager:
             # seated, so the robot has the whole window to report a case thrown out meanwhile
             # (SS4 seed 191029: knocked out 2.2 s after seating, claimed 1.5 s later).
             self._timers.at_stop.reset()
-            if seated is not None and self._seat is not None and self._seat.failed:
+            if self._seat is not None and self._seat.failed:
                 self.claimed_success = False
                 self._finish(t, Outcome.WINCH_FAULT, "cradle not found: the winch slips")
             return

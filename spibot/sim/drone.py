@@ -100,13 +100,13 @@ class SimDroneFlight:
         acceleration limits (a loaded multirotor starts, stops and climbs gently)."""
         p = self.p
         step = self.goal - self.setpoint
-        dist = float(np.linalg.norm(step[:2]))
+        dist = math.hypot(step[0], step[1])
         # Horizontal: towards the goal at up to the transit speed, slowing to stop on it.
         accel = p.drone_horizontal_accel_mps2
         speed = min(p.drone_transit_speed_mps, math.sqrt(2.0 * accel * dist), dist / dt)
         wanted = step[:2] * (speed / dist) if dist > 0.0 else np.zeros(2)
         dv = wanted - self.vxy
-        dv_norm = float(np.linalg.norm(dv))
+        dv_norm = math.hypot(dv[0], dv[1])
         if dv_norm > accel * dt:
             dv *= accel * dt / dv_norm
         self.vxy = self.vxy + dv

@@ -125,8 +125,8 @@ class SimWorld:
         anchor_local = m.site_pos[m.site("tether_anchor").id].copy()
         winch = d.site_xpos[m.site("winch").id].copy()
         adr = m.jnt_qposadr[m.joint("spibot_root").id]
-        # At the wire's length exactly: hung 1 cm lower, the tendon limit snapped it up
-        # (~200-900 N) and it bounced for ~1 s at the start of every mission.
+        # At the wire's length exactly: hung 1 cm lower, the tendon limit snapped it up (up
+        # to 215 N, pontoon seed 1) and it bounced for ~1 s at the start of every mission.
         pos = winch - np.array([0.0, 0.0, self.p.winch.stowed_length_m]) - anchor_local
         d.qpos[adr : adr + 3] = pos
         # Same bits (zero signs included) as the former (cos(yaw/2), 0, 0, sin(yaw/2)).

@@ -87,6 +87,14 @@ class Rig:
         below = GROUND_RANGE_M - CASE_HEIGHT_M
         self.set_ground_under(front=below, rear=below)
 
+    def land_over_case(self, mission_id: int = 0) -> None:
+        """Landed and started on attempt 1 with the case under the body; closing legs
+        stall on it at -0.6 rad (0.4 rad short of the grasp posture)."""
+        self.hang_then_land()
+        self.start(1, self.pose_now(0.0), mission_id=mission_id)
+        self.put_case_under_body()
+        self.world.case_stops_lift_rad = -0.6
+
     def start(self, attempt: int, *poses: TargetPose, mission_id: int = 0) -> None:
         self.link.deliver(StartMission(attempt, mission_id), *poses)
 

@@ -99,10 +99,7 @@ def test_a_drop_seen_through_dropouts_is_a_loss():
 
 def _grasped_rig() -> Rig:
     rig = Rig()
-    rig.hang_then_land()
-    rig.start(1, rig.pose_now(0.0))
-    rig.put_case_under_body()
-    rig.world.case_stops_lift_rad = -0.6
+    rig.land_over_case()
     rig.run_for(3.0)
     assert len(rig.link.sent_of(GraspConfirmed)) == 1
     return rig

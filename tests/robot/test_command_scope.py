@@ -67,10 +67,7 @@ def test_an_abort_counts_only_for_the_current_scope():
 
 def test_the_runtime_adopts_the_scope_and_its_grasp_confirmation_carries_it():
     rig = Rig()
-    rig.hang_then_land()
-    rig.start(1, rig.pose_now(0.0), mission_id=MISSION)
-    rig.put_case_under_body()
-    rig.world.case_stops_lift_rad = -0.6
+    rig.land_over_case(mission_id=MISSION)
     rig.run_for(3.0)
     assert (rig.runtime.mission_id, rig.runtime.attempt) == (MISSION, 1)
     assert rig.link.sent_of(GraspConfirmed) == [GraspConfirmed(MISSION, 1)]
@@ -152,10 +149,7 @@ def test_an_abort_while_the_legs_close_on_the_case_keeps_them_closed():
     """The drone gives up (a timeout, a lost link) as the legs close: they may hold the case,
     so they stay closed and the drone's load check decides; opening could drop it."""
     rig = Rig()
-    rig.hang_then_land()
-    rig.start(1, rig.pose_now(0.0), mission_id=MISSION)
-    rig.put_case_under_body()
-    rig.world.case_stops_lift_rad = -0.6
+    rig.land_over_case(mission_id=MISSION)
     rig.run_for(0.6)  # settled, closing
     assert rig.runtime.behaviours.legs_closed_on_case
     rig.link.deliver(AbortMission("ground_timeout", MISSION, 1))

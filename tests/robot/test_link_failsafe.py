@@ -91,10 +91,7 @@ def test_the_target_lost_rule_counts_from_the_links_return():
 
 def test_a_grasp_confirmation_lost_in_the_silence_is_sent_again_and_the_grip_held():
     rig = Rig()
-    rig.hang_then_land()
-    rig.start(1, rig.pose_now(0.0), mission_id=MISSION)
-    rig.put_case_under_body()
-    rig.world.case_stops_lift_rad = -0.6
+    rig.land_over_case(mission_id=MISSION)
     rig.run_for(TICK_S)  # the start arrives
     records = rig.silence_for(5.0)  # the grasp completes in the silence
     assert [m for _, m in rig.link.lost if isinstance(m, GraspConfirmed)] == [
@@ -130,10 +127,7 @@ def test_legs_closed_on_the_case_stay_closed_when_the_robot_is_lifted(silent):
     robot is lifted with the case between its legs and must not open them."""
     slow_close = BehaviourParams(grasp_settle_s=20.0)  # the closing stroke lasts the whole test
     rig = Rig(params=RuntimeParams(behaviours=slow_close))
-    rig.hang_then_land()
-    rig.start(1, rig.pose_now(0.0), mission_id=MISSION)
-    rig.put_case_under_body()
-    rig.world.case_stops_lift_rad = -0.6
+    rig.land_over_case(mission_id=MISSION)
     rig.run_for(0.5)
     assert rig.runtime.behaviours.legs_closed_on_case
     rig.link.silent = silent

@@ -140,10 +140,7 @@ def test_a_grasp_that_closes_on_nothing_is_tried_twice_then_a_retry_is_requested
 
 def test_a_grasp_that_stalls_on_the_case_is_confirmed_and_the_legs_keep_squeezing():
     rig = Rig()
-    rig.hang_then_land()
-    rig.start(1, rig.pose_now(0.0))
-    rig.put_case_under_body()
-    rig.world.case_stops_lift_rad = -0.6  # legs stop 0.4 rad short of the grasp posture
+    rig.land_over_case()
     records = rig.run_for(3.0)
     assert len(rig.link.sent_of(GraspConfirmed)) == 1
     assert rig.runtime.mode == "retrieving" and rig.link.sent_of(RetryRequest) == []
@@ -242,18 +239,9 @@ def test_start_and_status_cross_a_real_mavlink_endpoint(planner):
 # --- the pack -------------------------------------------------------------------------------
 
 
-def rig_standing_over_the_case() -> Rig:
-    """Landed and started, the case under the body; closing legs stall on it at -0.6 rad."""
-    rig = Rig()
-    rig.hang_then_land()
-    rig.start(1, rig.pose_now(0.0))
-    rig.put_case_under_body()
-    rig.world.case_stops_lift_rad = -0.6
-    return rig
-
-
 def test_a_pack_sagging_under_the_squeeze_opens_the_legs_on_the_ground_and_ends_the_attempt():
-    rig = rig_standing_over_the_case()
+    rig = Rig()
+    rig.land_over_case()
     rig.run_for(0.5)
     rig.world.supply_v = 8.2  # 3S under the stall current of the closing legs
     records = rig.run_for(3.0)
@@ -264,7 +252,8 @@ def test_a_pack_sagging_under_the_squeeze_opens_the_legs_on_the_ground_and_ends_
 
 
 def test_a_healthy_pack_and_a_single_dip_end_nothing():
-    rig = rig_standing_over_the_case()
+    rig = Rig()
+    rig.land_over_case()
     rig.world.supply_v = 8.2
     rig.run_for(TICK_S)  # one tick's dip
     rig.world.supply_v = 10.9
